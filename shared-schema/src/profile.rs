@@ -1,0 +1,127 @@
+//! The robot profile: everything robot-specific the runtime needs, read from TOML.
+//!
+//! Nothing robot-specific is hard-coded in the runtime; a second robot is a second file.
+
+use crate::geometry::{Intrinsics, Pose, Vec3};
+use crate::limits::MAX_NAME_LEN;
+use heapless::String;
+use serde::{Deserialize, Serialize};
+
+/// How normalised actions map onto the robot.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct ActionScale {
+    /// Metres of tool-centre-point motion per unit of `Action::delta`.
+    pub metres_per_unit: f32,
+    /// Largest action component (the move vector is scaled, not clipped, to it).
+    pub max_component: f32,
+}
+
+/// Gripper commands and readings.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct GripperProfile {
+    /// Command that opens.
+    pub open: f32,
+    /// Command that closes.
+    pub close: f32,
+    /// Opening reported when closed on nothing; above it while closed = holding.
+    pub closed_on_nothing: f32,
+    /// Steps a close or open takes to settle.
+    pub settle_steps: u16,
+}
+
+/// Axis-aligned box the tool centre point must stay in, robot frame.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct Workspace {
+    /// Lower corner, metres.
+    pub low: Vec3,
+    /// Upper corner, metres.
+    pub high: Vec3,
+}
+
+/// The eye-in-hand depth camera.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct EyeInHand {
+    /// Expected intrinsics (the robot sends the real ones at episode start).
+    pub intrinsics: Intrinsics,
+    /// Camera pose relative to the tool centre point (informational; the robot sends
+    /// the pose with every depth image).
+    pub mount: Pose,
+}
+
+/// Free-space move gains.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct MoveGains {
+    /// Action = gain · (target − tcp), before scaling to `max_component`.
+    pub gain: f32,
+    /// Reached within this distance, metres.
+    pub tolerance: f32,
+    /// Step cap per waypoint; then the move is aborted.
+    pub max_steps: u16,
+}
+
+/// Grasp primitive gains and limits.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct GraspGains {
+    /// Height above the object to hover while centring, metres.
+    pub hover_height: f32,
+    /// Raise of the waypoint before a grasp waypoint, metres.
+    pub approach_raise: f32,
+    /// xy error under which the hand counts as centred, metres.
+    pub centre_tolerance: f32,
+    /// Consecutive centred steps before descending.
+    pub centre_steps: u16,
+    /// Descent target relative to the object's top, metres (negative = below it).
+    pub descend_offset: f32,
+    /// Height to lift after closing, metres.
+    pub lift_height: f32,
+    /// Step cap for the whole grasp; then it is aborted.
+    pub max_steps: u16,
+}
+
+/// Limits of grasp localisation from depth.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct DepthLimits {
+    /// Readings beyond this are background, metres.
+    pub max_range: f32,
+    /// Height of the table surface in the robot frame, metres.
+    pub table_height: f32,
+    /// Object pixels are at least this far above the table, metres.
+    pub min_object_height: f32,
+    /// Smallest object, pixels.
+    pub min_component_pixels: u16,
+}
+
+/// Watchdog and episode limits.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+pub struct SafetyLimits {
+    /// Hold when no state arrives for this long, milliseconds.
+    pub watchdog_ms: u32,
+    /// Steps per episode; then hold.
+    pub max_episode_steps: u32,
+}
+
+/// A robot, as the runtime sees it.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct RobotProfile {
+    /// Robot name; must match `Hello::robot`.
+    pub name: String<MAX_NAME_LEN>,
+    /// Control rate, Hz.
+    pub control_rate_hz: f32,
+    /// Action scaling.
+    pub action: ActionScale,
+    /// Gripper.
+    pub gripper: GripperProfile,
+    /// Workspace bounds.
+    pub workspace: Workspace,
+    /// Eye-in-hand camera.
+    pub eye_in_hand: EyeInHand,
+    /// Free-space moves (and carries).
+    #[serde(rename = "move")]
+    pub motion: MoveGains,
+    /// Grasps.
+    pub grasp: GraspGains,
+    /// Depth localisation.
+    pub depth: DepthLimits,
+    /// Watchdog and limits.
+    pub safety: SafetyLimits,
+}
