@@ -1,0 +1,1 @@
+"""The waypoint model: soft-DTW, trunks, attention, readout and presets."""
