@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import torch
+
 from awda.model.softdtw import soft_dtw, soft_dtw_from_cost, squared_euclidean
 
 torch.set_num_threads(1)

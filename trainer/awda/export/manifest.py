@@ -1,0 +1,74 @@
+"""The model manifest written beside each exported model and into its ONNX metadata."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from awda.model.config import ModelConfig
+from awda.model.waypoints import EXPORTED_SET, SETS
+
+METADATA_KEY = "awda_manifest"
+ATTRIBUTE_THRESHOLD = 0.1  # labels are 0.2 * attr, so "on" is above half of that
+
+
+def _schema_version() -> int:
+    try:
+        from awda.link.manifest import SCHEMA_VERSION
+    except ImportError:  # the link package may not have landed yet
+        return 1
+    return int(SCHEMA_VERSION)
+
+
+def build_manifest(
+    cfg: ModelConfig,
+    *,
+    model_id: str,
+    preset: str,
+    camera: list[list[float]],
+    config_hash: str,
+    attributes: list[str],
+    data: dict[str, Any],
+) -> dict[str, Any]:
+    """The manifest as a plain JSON-able dict, keys exactly as the Rust type has them."""
+    t, s, k = cfg.frames, cfg.image_size, cfg.attributes
+    if len(attributes) != k or k > 8:
+        raise ValueError(f"{len(attributes)} attribute names for k = {k} (at most 8)")
+    if len(model_id) > 64 or len(preset) > 16:
+        raise ValueError("model_id must be <= 64 and preset <= 16 characters")
+    return {
+        "schema_version": _schema_version(),
+        "model_id": model_id,
+        "preset": preset,
+        "inputs": [
+            {"name": "demo", "dtype": "u8", "shape": [1, t, s, s, 3]},
+            {"name": "obs", "dtype": "u8", "shape": [1, s, s, 3]},
+        ],
+        "outputs": [{"name": "waypoints", "dtype": "f32", "shape": [1, EXPORTED_SET, 3 + k]}],
+        "normalisation": {"mean": [float(x) for x in cfg.mean], "std": [float(x) for x in cfg.std]},
+        "frames": t,
+        "height": s,
+        "width": s,
+        "waypoint_sets": [b - a for a, b in SETS],
+        "exported_set": EXPORTED_SET,
+        "attributes": list(attributes),
+        "attribute_threshold": ATTRIBUTE_THRESHOLD,
+        "camera": [[float(x) for x in row] for row in camera],
+        "config_hash": config_hash[:64],
+        "data": {
+            "tasks": int(data.get("tasks", 0)),
+            "trajectories": int(data.get("trajectories", 0)),
+            "synthesized": int(data.get("synthesized", 0)),
+            "heldout_tasks": list(data.get("heldout_tasks", [])),
+        },
+    }
+
+
+def manifest_json(manifest: dict[str, Any]) -> str:
+    """Canonical JSON text; if the typed `awda.link.manifest.Manifest` exists, it validates."""
+    try:
+        from awda.link.manifest import Manifest
+    except ImportError:
+        return json.dumps(manifest, indent=2)
+    typed = Manifest.from_dict(manifest) if hasattr(Manifest, "from_dict") else Manifest(**manifest)
+    return typed.to_json() if hasattr(typed, "to_json") else json.dumps(manifest, indent=2)

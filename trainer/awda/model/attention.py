@@ -1,0 +1,64 @@
+"""Non-local self-attention over the stacked frames, with a frame-level causal mask."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+
+def sinusoidal_encoding(positions: int, channels: int) -> torch.Tensor:
+    """[positions, channels] sin/cos encoding (base 10000) of a flat token index."""
+    pos = torch.arange(positions, dtype=torch.float64).unsqueeze(1)
+    freq = torch.exp(
+        -math.log(10000.0) * torch.arange(0, channels, 2, dtype=torch.float64) / channels
+    )
+    pe = torch.zeros(positions, channels, dtype=torch.float64)
+    pe[:, 0::2] = torch.sin(pos * freq)
+    pe[:, 1::2] = torch.cos(pos * freq)[:, : channels // 2]
+    return pe.float()
+
+
+def frame_causal_mask(frames: int, tokens_per_frame: int) -> torch.Tensor:
+    """[N, N] additive mask: a token sees its own and earlier frames' tokens."""
+    f = torch.arange(frames).repeat_interleave(tokens_per_frame)
+    allowed = f.view(1, -1) <= f.view(-1, 1)
+    # A large finite value rather than -inf: no inf constants in the exported graph.
+    return torch.where(allowed, 0.0, -1e9)
+
+
+class NonLocalBlock(nn.Module):
+    """q, k, v = 1x1 projections; out -> ReLU -> channel dropout -> residual -> BatchNorm.
+
+    Tokens are [B, N, C]; a 1x1 Conv3d over [B, C, F, h, w] is the same map as a Linear
+    on tokens, and Dropout1d / BatchNorm1d over [B, C, N] match Dropout3d / BatchNorm3d.
+    """
+
+    def __init__(self, channels: int, dim: int, heads: int, dropout: float, scale: str) -> None:
+        super().__init__()
+        if dim % heads:
+            raise ValueError("attn_dim must divide by attn_heads")
+        self.heads = heads
+        self.q = nn.Linear(channels, dim, bias=False)
+        self.k = nn.Linear(channels, dim, bias=False)
+        self.v = nn.Linear(channels, dim, bias=False)
+        self.out = nn.Linear(dim, channels)
+        self.drop = nn.Dropout1d(dropout)
+        self.norm = nn.BatchNorm1d(channels)
+        self.scale = 1.0 / math.sqrt(channels if scale == "channels" else dim // heads)
+
+    def forward(self, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+        """x [B, N, C], mask [N, N] additive -> [B, N, C]."""
+        b, n, _ = x.shape
+
+        def split(t: torch.Tensor) -> torch.Tensor:
+            return t.view(b, n, self.heads, -1).transpose(1, 2)  # [B, heads, N, d]
+
+        q, k, v = split(self.q(x)), split(self.k(x)), split(self.v(x))
+        att = torch.softmax(torch.einsum("bhqd,bhkd->bhqk", q, k) * self.scale + mask, dim=-1)
+        # einsum keeps the softmax output untransposed: tract runs that ~20x faster.
+        y = torch.einsum("bhqk,bhkd->bhqd", att, v).transpose(1, 2).reshape(b, n, -1)
+        y = torch.relu(self.out(y)).transpose(1, 2)  # [B, C, N]
+        y = self.norm(self.drop(y) + x.transpose(1, 2))
+        return y.transpose(1, 2)

@@ -1,0 +1,32 @@
+"""Typed model settings; the named presets live in configs/train/*.yaml."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class ModelConfig:
+    """Everything that fixes the network's shape (and so the exported graph)."""
+
+    trunk: str = "conv"  # "conv" (small, CPU) or "resnet18" (the paper's)
+    # conv trunk: one stride-2 3x3 conv + BN + ReLU per entry, then `trunk_extra` stride-1
+    # convs in each of the last stages (finer features at the same map size).
+    trunk_channels: list[int] = field(default_factory=lambda: [32, 64, 96, 128])
+    trunk_extra: int = 1
+    trunk_weights: str | None = None  # optional state dict for the resnet18 trunk
+    image_size: int = 96  # H = W of demo frames and observation
+    frames: int = 10  # T demo frames (bracket sampling)
+    attn_layers: int = 2
+    attn_heads: int = 4
+    attn_dim: int = 128  # q/k/v width, split over the heads
+    # The authors' code scales logits by sqrt(C) (trunk channels); "head" uses sqrt(head dim).
+    attn_scale: str = "channels"
+    dropout: float = 0.2
+    hidden: int = 256
+    heads: int = 2  # 2: task-driven head 0 + synthesized head 1; 1: single-head ablation
+    attributes: int = 1  # k
+    waypoints: int = 15  # the 1..5 sets
+    # Fixed (not data-derived) so held-out tasks can never leak into them.
+    mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])
+    std: list[float] = field(default_factory=lambda: [0.229, 0.224, 0.225])

@@ -1,0 +1,44 @@
+"""Waypoint geometry: the 1..5 sets, camera projection and the interpolated polyline."""
+
+from __future__ import annotations
+
+import torch
+
+# Slices of the 15 predicted waypoints: independent sets of 1, 2, 3, 4 and 5 waypoints.
+SETS: list[tuple[int, int]] = [(0, 1), (1, 3), (3, 6), (6, 10), (10, 15)]
+EXPORTED_SET = 5
+
+
+def back_project(uvw: torch.Tensor, camera: torch.Tensor) -> torch.Tensor:
+    """(u, v, w) [B, K, 3] in normalised image space -> robot-frame xyz [B, K, 3].
+
+    M maps [x, y, z, 1] to [u w, v w, w, 1], so xyz = M^-1 [u w, v w, w, 1]: linear in the
+    outputs, no division, well-behaved gradients even for a bad early w.
+    """
+    u, v, w = uvw.unbind(-1)
+    hom = torch.stack((u * w, v * w, w, torch.ones_like(w)), -1)
+    inv = torch.linalg.inv(camera.to(torch.float64)).to(uvw.dtype)
+    return torch.einsum("bij,bkj->bki", inv, hom)[..., :3]
+
+
+def project(xyz: torch.Tensor, camera: torch.Tensor) -> torch.Tensor:
+    """Robot-frame xyz [B, K, 3] -> (u, v, w) [B, K, 3]."""
+    hom = torch.cat((xyz, torch.ones_like(xyz[..., :1])), -1)
+    p = torch.einsum("bij,bkj->bki", camera.to(xyz.dtype), hom)
+    w = p[..., 2:3]
+    return torch.cat((p[..., :2] / w, w), -1)
+
+
+def interpolate_set(points: torch.Tensor, start: torch.Tensor, total: int = 60) -> torch.Tensor:
+    """One set's waypoints [B, k, 3 + a] from start [B, 3] -> polyline [B, (total // k) k, 3 + a].
+
+    Each segment (previous waypoint -> this one, the first from the start) gets total // k
+    points ending at the waypoint; every point carries its segment's end attribute.
+    """
+    b, k, d = points.shape
+    n = total // k
+    prev = torch.cat((start.unsqueeze(1), points[:, :-1, :3]), 1)  # [B, k, 3]
+    frac = torch.arange(1, n + 1, dtype=points.dtype, device=points.device) / n  # (0, 1]
+    xyz = prev.unsqueeze(2) + frac.view(1, 1, n, 1) * (points[:, :, :3] - prev).unsqueeze(2)
+    attr = points[:, :, 3:].unsqueeze(2).expand(b, k, n, d - 3)
+    return torch.cat((xyz, attr), -1).reshape(b, k * n, d)

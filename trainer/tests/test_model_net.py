@@ -1,0 +1,90 @@
+"""Model shapes, heads, causal attention, trunks and waypoint geometry."""
+
+from __future__ import annotations
+
+import torch
+
+from awda.model.attention import NonLocalBlock, frame_causal_mask
+from awda.model.config import ModelConfig
+from awda.model.net import WaypointNet, count_parameters, select_head
+from awda.model.trunks import ResNet18Trunk
+from awda.model.waypoints import SETS, back_project, interpolate_set, project
+
+torch.set_num_threads(1)
+TINY = ModelConfig(image_size=32, frames=3, trunk_channels=[8, 16, 16], attn_dim=16, hidden=32)
+
+
+def test_output_shape_and_heads() -> None:
+    net = WaypointNet(TINY).eval()
+    demo, obs = torch.rand(2, 3, 32, 32, 3), torch.rand(2, 32, 32, 3)
+    out = net(demo, obs)
+    assert out.shape == (2, 2, 15, 4)
+    picked = select_head(out, torch.tensor([0, 1]))
+    assert torch.equal(picked[0], out[0, 0]) and torch.equal(picked[1], out[1, 1])
+    single = WaypointNet(ModelConfig(**{**TINY.__dict__, "heads": 1})).eval()
+    assert select_head(single(demo, obs), torch.tensor([1, 1])).shape == (2, 15, 4)
+
+
+def test_output_depends_on_demo_and_observation() -> None:
+    net = WaypointNet(TINY).eval()
+    demo, obs = torch.rand(1, 3, 32, 32, 3), torch.rand(1, 32, 32, 3)
+    base = net(demo, obs)
+    assert not torch.allclose(base, net(torch.rand_like(demo), obs))
+    assert not torch.allclose(base, net(demo, torch.rand_like(obs)))
+
+
+def test_frame_causal_mask_blocks_later_frames() -> None:
+    block = NonLocalBlock(8, 16, 4, 0.0, "channels").eval()
+    mask = frame_causal_mask(3, 4)
+    x = torch.randn(1, 12, 8)
+    y = x.clone()
+    y[:, 8:] += 1.0  # change only the last frame
+    a, b = block(x, mask), block(y, mask)
+    torch.testing.assert_close(a[:, :8], b[:, :8])
+    assert not torch.allclose(a[:, 8:], b[:, 8:])
+
+
+def test_sets_cover_fifteen_waypoints() -> None:
+    assert [b - a for a, b in SETS] == [1, 2, 3, 4, 5] and SETS[-1][1] == 15
+
+
+def test_resnet18_trunk_shape_and_weights_round_trip(tmp_path) -> None:
+    trunk = ResNet18Trunk()
+    assert count_parameters(trunk) == 11_176_512  # ResNet-18 without its classifier
+    assert trunk(torch.rand(1, 3, 64, 64)).shape == (1, 512, 2, 2)
+    state = {**trunk.state_dict(), "fc.weight": torch.zeros(1000, 512)}
+    torch.save(state, tmp_path / "w.pt")
+    other = ResNet18Trunk()
+    other.load_weights(str(tmp_path / "w.pt"))
+    torch.testing.assert_close(other.conv1.weight, trunk.conv1.weight)
+
+
+def _camera() -> torch.Tensor:
+    m = torch.tensor(
+        [
+            [1.2, 0.3, 0.0, -0.1],
+            [0.1, -0.4, 1.5, -0.2],
+            [-0.3, 0.9, 0.4, 0.6],
+            [0.0, 0.0, 0.0, 1.0],
+        ],
+        dtype=torch.float64,
+    )
+    return m.unsqueeze(0)
+
+
+def test_projection_round_trip() -> None:
+    xyz = torch.rand(1, 7, 3, dtype=torch.float64) * 0.5 + torch.tensor([0.0, 0.5, 0.1])
+    uvw = project(xyz, _camera())
+    torch.testing.assert_close(back_project(uvw, _camera()), xyz)
+
+
+def test_interpolation_reaches_each_waypoint() -> None:
+    start = torch.zeros(1, 3)
+    pts = torch.tensor([[[1.0, 0, 0, 0.0], [1.0, 1.0, 0, 0.2], [0.0, 1.0, 1.0, 0.0]]])
+    line = interpolate_set(pts, start, 60)
+    assert line.shape == (1, 60, 4)
+    torch.testing.assert_close(line[0, 19], pts[0, 0])
+    torch.testing.assert_close(line[0, 39], pts[0, 1])
+    torch.testing.assert_close(line[0, 59], pts[0, 2])
+    torch.testing.assert_close(line[0, 9, :3], torch.tensor([0.5, 0.0, 0.0]))
+    assert (line[0, 20:40, 3] == 0.2).all()
