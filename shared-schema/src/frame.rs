@@ -90,7 +90,7 @@ pub fn decode_frame(frame: &mut [u8]) -> Result<Message<'_>, FrameError> {
     if frame.is_empty() {
         return Err(FrameError::Truncated);
     }
-    let n = cobs::decode_in_place(frame).map_err(|_| FrameError::BadCobs)?;
+    let n = cobs::decode_in_place(frame).map_err(|_| cobs_failure(frame))?;
     let frame: &[u8] = frame;
     let payload = &frame[..n];
     if payload.len() < 1 + 1 + CRC_BYTES {
@@ -104,6 +104,22 @@ pub fn decode_frame(frame: &mut [u8]) -> Result<Message<'_>, FrameError> {
         return Err(FrameError::WrongVersion { got: signed[0] });
     }
     decode_message(&signed[1..])
+}
+
+/// Tells a frame cut short (a COBS block runs past the end) from a corrupt one.
+fn cobs_failure(frame: &[u8]) -> FrameError {
+    let mut i = 0;
+    while let Some(&code) = frame.get(i) {
+        if code == 0 {
+            return FrameError::BadCobs;
+        }
+        i += code as usize;
+    }
+    if i > frame.len() {
+        FrameError::Truncated
+    } else {
+        FrameError::BadCobs
+    }
 }
 
 fn decode_message(body: &[u8]) -> Result<Message<'_>, FrameError> {

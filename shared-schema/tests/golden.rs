@@ -1,0 +1,181 @@
+//! Golden vectors: the Rust side writes `tests/golden/schema/` and both Rust and Python
+//! check that encoding each described message gives exactly the stored bytes and that
+//! decoding the bytes gives the message back.
+//!
+//! Regenerate on purpose with `AWDA_WRITE_GOLDEN=1 cargo test -p awda-schema --test golden`;
+//! an existing file that would change is refused unless `AWDA_OVERWRITE_GOLDEN=1`.
+
+mod golden_messages;
+
+use awda_schema::limits::*;
+use awda_schema::manifest::{DType, DataSummary, Normalisation, TensorSpec, SCHEMA_VERSION};
+use awda_schema::*;
+use golden_messages::golden_messages;
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+fn dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/golden/schema")
+}
+
+fn encode(msg: &Message) -> Vec<u8> {
+    let mut scratch = vec![0u8; MAX_PAYLOAD_BYTES];
+    let mut out = vec![0u8; MAX_FRAME_BYTES];
+    let n = encode_frame(msg, &mut scratch, &mut out).expect("encodes");
+    out.truncate(n);
+    out
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The readable description of every message, with its frame in hex.
+fn description() -> Value {
+    let messages: Vec<Value> = golden_messages()
+        .iter()
+        .map(|(name, msg)| {
+            json!({"name": name, "file": format!("{name}.frame"), "message": msg, "frame_hex": hex(&encode(msg))})
+        })
+        .collect();
+    json!({
+        "protocol_version": PROTOCOL_VERSION,
+        "limits": {
+            "max_attributes": MAX_ATTRIBUTES, "max_plan_waypoints": MAX_PLAN_WAYPOINTS,
+            "max_rgb_pixels": MAX_RGB_PIXELS, "max_depth_pixels": MAX_DEPTH_PIXELS,
+            "max_name_len": MAX_NAME_LEN, "max_id_len": MAX_ID_LEN, "max_text_len": MAX_TEXT_LEN,
+            "max_message_bytes": MAX_MESSAGE_BYTES, "max_payload_bytes": MAX_PAYLOAD_BYTES,
+            "max_frame_bytes": MAX_FRAME_BYTES, "message_kinds": message::MESSAGE_KINDS,
+        },
+        "messages": messages,
+    })
+}
+
+/// An example manifest covering every field.
+fn manifest() -> Manifest {
+    let spec = |name: &str, dtype, shape: &[u32]| TensorSpec {
+        name: name.try_into().unwrap(),
+        dtype,
+        shape: shape.iter().copied().collect(),
+    };
+    Manifest {
+        schema_version: SCHEMA_VERSION,
+        model_id: "awda-metaworld-cpu-0123abcd".try_into().unwrap(),
+        preset: "cpu".try_into().unwrap(),
+        inputs: [
+            spec("demo", DType::U8, &[1, 10, 112, 112, 3]),
+            spec("obs", DType::U8, &[1, 112, 112, 3]),
+        ]
+        .into_iter()
+        .collect(),
+        outputs: [spec("waypoints", DType::F32, &[1, 5, 4])]
+            .into_iter()
+            .collect(),
+        normalisation: Normalisation {
+            mean: [0.485, 0.456, 0.406],
+            std: [0.229, 0.224, 0.225],
+        },
+        frames: 10,
+        height: 112,
+        width: 112,
+        waypoint_sets: [1, 2, 3, 4, 5].into_iter().collect(),
+        exported_set: 5,
+        attributes: ["object_in_gripper".try_into().unwrap()]
+            .into_iter()
+            .collect(),
+        attribute_threshold: 0.1,
+        camera: [
+            [
+                -1.8660254037844386,
+                -1.8660254037844386,
+                0.0,
+                1.3062177826491071,
+            ],
+            [0.3, -0.3, -2.2, 0.77],
+            [-0.6, 0.6, -0.5, 1.4],
+            [0.0, 0.0, 0.0, 1.0],
+        ],
+        config_hash: "9f2c1e7d5b3a".try_into().unwrap(),
+        data: DataSummary {
+            tasks: 45,
+            trajectories: 4500,
+            synthesized: 4500,
+            heldout_tasks: [
+                "button-press-v3",
+                "pick-place-wall-v3",
+                "window-open-v3",
+                "door-unlock-v3",
+                "sweep-into-v3",
+            ]
+            .iter()
+            .map(|t| (*t).try_into().unwrap())
+            .collect(),
+        },
+    }
+}
+
+fn profile() -> RobotProfile {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../profiles/metaworld-sawyer.toml"),
+    )
+    .expect("shipped profile");
+    toml::from_str(&text).expect("shipped profile parses")
+}
+
+/// Every golden file and its expected content.
+fn expected_files() -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<(String, Vec<u8>)> = golden_messages()
+        .iter()
+        .map(|(name, msg)| (format!("{name}.frame"), encode(msg)))
+        .collect();
+    let pretty = |v: &Value| (serde_json::to_string_pretty(v).unwrap() + "\n").into_bytes();
+    files.push(("messages.json".into(), pretty(&description())));
+    files.push((
+        "manifest.json".into(),
+        pretty(&serde_json::to_value(manifest()).unwrap()),
+    ));
+    files.push((
+        "robot_profile.toml".into(),
+        toml::to_string(&profile()).unwrap().into_bytes(),
+    ));
+    files
+}
+
+#[test]
+fn golden_files_match() {
+    let write = std::env::var_os("AWDA_WRITE_GOLDEN").is_some();
+    let overwrite = std::env::var_os("AWDA_OVERWRITE_GOLDEN").is_some();
+    std::fs::create_dir_all(dir()).unwrap();
+    for (name, bytes) in expected_files() {
+        let path = dir().join(&name);
+        let stored = std::fs::read(&path).ok();
+        if stored.as_deref() == Some(&bytes[..]) {
+            continue;
+        }
+        match (write, stored.is_some(), overwrite) {
+            (true, false, _) | (true, true, true) => std::fs::write(&path, &bytes).unwrap(),
+            (true, true, false) => {
+                panic!("{name} would change; set AWDA_OVERWRITE_GOLDEN=1 to replace it")
+            }
+            (false, _, _) => {
+                panic!("{name} differs from what awda-schema produces (or is missing)")
+            }
+        }
+    }
+}
+
+#[test]
+fn stored_frames_decode_to_the_messages() {
+    for (name, msg) in golden_messages() {
+        let mut bytes = std::fs::read(dir().join(format!("{name}.frame"))).expect("golden frame");
+        assert_eq!(decode_frame(&mut bytes).as_ref(), Ok(&msg), "{name}");
+    }
+}
+
+#[test]
+fn stored_manifest_and_profile_parse_to_the_examples() {
+    let text = std::fs::read_to_string(dir().join("manifest.json")).unwrap();
+    assert_eq!(serde_json::from_str::<Manifest>(&text).unwrap(), manifest());
+    let text = std::fs::read_to_string(dir().join("robot_profile.toml")).unwrap();
+    assert_eq!(toml::from_str::<RobotProfile>(&text).unwrap(), profile());
+}
