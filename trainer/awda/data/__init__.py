@@ -1,0 +1,1 @@
+"""Trainer data side: generation, trajectory synthesis, attribute mining, splits, storage."""

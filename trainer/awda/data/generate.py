@@ -1,0 +1,253 @@
+"""Generate Meta-World trajectories: expert (keep successes) or synthesized (TS).
+
+Work is a list of slots (split, origin, task, slot index). A slot tries variation seeds
+`variation_seed(split, origin, slot, retry)` for retry = 0, 1, ... until a rollout is
+kept, so every slot's outcome depends only on its own seeds: the same data set comes out
+whatever the worker count, shard split or order, and a rerun skips finished slots.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from awda.data import splits
+from awda.data.config import DataConfig
+from awda.data.storage import ATTRIBUTE_NAMES, Trajectory, relative_path, save_trajectory
+
+if TYPE_CHECKING:  # the sim stack is imported inside workers only
+    from awda.data.rollout import Recording
+    from awda.sim.env import Scene
+
+
+@dataclass(frozen=True)
+class Job:
+    """Slots of one task (one env per job), run by one worker."""
+
+    split: str
+    origin: str
+    task: str
+    slots: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class SlotResult:
+    task: str
+    split: str
+    origin: str
+    slot: int
+    seed: int | None  # None: every retry failed
+    steps: int = 0
+    grasped: bool = False
+    skipped: bool = False  # already on disk
+    attempts: int = 0
+    seconds: float = 0.0
+
+
+def plan_jobs(
+    split: str, origin: str, tasks: list[str], per_task: int, first_slot: int, chunk: int
+) -> list[Job]:
+    """All jobs of a request; refuses any task the split rules forbid (before any work)."""
+    for task in tasks:
+        splits.check_allowed(task, split, origin)
+    jobs = []
+    for task in tasks:
+        slots = list(range(first_slot, first_slot + per_task))
+        for k in range(0, len(slots), chunk):
+            jobs.append(Job(split, origin, task, tuple(slots[k:k + chunk])))
+    return jobs
+
+
+def shard_jobs(jobs: list[Job], index: int, count: int) -> list[Job]:
+    """Jobs of shard `index` of `count` (round robin, so every shard gets every kind)."""
+    if not 0 <= index < count:
+        raise ValueError(f"shard {index}/{count} out of range")
+    return [j for k, j in enumerate(jobs) if k % count == index]
+
+
+def existing_seed(
+    root: Path, split: str, origin: str, task: str, slot: int, retries: int
+) -> int | None:
+    """The seed of the slot's file already on disk, if any (resumption)."""
+    for retry in range(retries):
+        seed = splits.variation_seed(split, origin, slot, retry)
+        if (root / relative_path(split, origin, task, seed)).exists():
+            return seed
+    return None
+
+
+def provenance(cfg: DataConfig) -> dict:
+    """Package versions and settings that produced the data."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    vers = {}
+    for pkg in ("metaworld", "mujoco", "gymnasium", "numpy", "awda"):
+        try:
+            vers[pkg] = version(pkg)
+        except PackageNotFoundError:
+            vers[pkg] = None
+    return {"packages": vers, "config": cfg.to_dict(), "renderer": os.environ.get("MUJOCO_GL")}
+
+
+def _expert_rollout(scene: Scene, task: str, seed: int, cfg: DataConfig) -> tuple:
+    from metaworld.policies import ENV_POLICY_MAP
+
+    from awda.data import rollout
+
+    policy = ENV_POLICY_MAP[task]()
+
+    def stop(rec: Recording) -> bool:
+        hits = np.flatnonzero(rec.success)
+        return hits.size > 0 and rec.num_states - 1 >= hits[0] + cfg.steps_after_success
+
+    rec = rollout.run(scene, seed, lambda obs, _s: policy.get_action(obs), stop=stop)
+    hits = np.flatnonzero(rec.success)
+    if hits.size == 0:
+        return None, {}
+    rec.truncate(min(rec.num_states, int(hits[0]) + cfg.steps_after_success + 1))
+    return rec, {"controller": type(policy).__name__, "first_success": int(hits[0])}
+
+
+def _synth_rollout(scene: Scene, seed: int, cfg: DataConfig) -> tuple:
+    from awda.data import rollout, synth
+
+    rng = np.random.default_rng([seed, 0x75])  # TS path drawn from the scene's seed
+    ctrl = synth.WaypointController(synth.sample_targets(rng, cfg.synth), cfg.synth)
+    rec = rollout.run(scene, seed, ctrl, max_steps=cfg.synth.max_steps,
+                      stop=lambda r: ctrl.advance(r.tcp[-1].astype(np.float64)))
+    return rec, {"controller": "ts-waypoints", "targets": ctrl.targets.round(5).tolist(),
+                 "reached": ctrl.reached}
+
+
+def make_trajectory(
+    scene: Scene, job: Job, seed: int, cfg: DataConfig, prov: dict
+) -> Trajectory | None:
+    """One rollout in variation `seed`, or None when an expert fails it."""
+    from awda.data import rollout
+    from awda.data.mining import mine_object_in_gripper
+
+    if job.origin == "expert":
+        rec, info = _expert_rollout(scene, job.task, seed, cfg)
+    else:
+        rec, info = _synth_rollout(scene, seed, cfg)
+    if rec is None or rec.num_states < 2:
+        return None
+    arrays = rec.arrays()
+    if job.origin == "expert":
+        attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], cfg.mining)
+    else:
+        attr = np.zeros(rec.num_states, np.uint8)  # TS never grasps (gripper open)
+    steps = rollout.frame_schedule(rec.num_states, cfg.max_frames)
+    return Trajectory(
+        task=job.task, seed=seed, origin=job.origin, split=job.split,
+        frames=rollout.render_steps(scene, rec, steps), frame_steps=steps,
+        attributes=attr[:, None], camera=scene.camera_matrix.copy(),
+        attribute_names=list(ATTRIBUTE_NAMES), provenance={**prov, "rollout": info},
+        **arrays,
+    )
+
+
+class Worker:
+    """Per-process generator state: the current task's Scene (one env per process)."""
+
+    def __init__(self, root: str, cfg: DataConfig):
+        self.root = Path(root)
+        self.cfg = cfg
+        self.scene = None
+        self.prov = provenance(cfg)
+
+    def _scene(self, task: str):
+        from awda.sim.env import Scene
+
+        if self.scene is None or self.scene.task != task:
+            if self.scene is not None:
+                self.scene.close()
+            self.scene = Scene(task, image_size=self.cfg.image_size, depth_size=0)
+        return self.scene
+
+    def run_job(self, job: Job) -> list[SlotResult]:
+        splits.check_allowed(job.task, job.split, job.origin)  # again, in case of direct use
+        out = []
+        for slot in job.slots:
+            t0 = time.perf_counter()
+            done = existing_seed(
+                self.root, job.split, job.origin, job.task, slot, self.cfg.max_retries
+            )
+            if done is not None:
+                out.append(SlotResult(job.task, job.split, job.origin, slot, done, skipped=True))
+                continue
+            scene = self._scene(job.task)
+            result = SlotResult(job.task, job.split, job.origin, slot, None)
+            for retry in range(self.cfg.max_retries):
+                seed = splits.variation_seed(job.split, job.origin, slot, retry)
+                traj = make_trajectory(scene, job, seed, self.cfg, self.prov)
+                if traj is not None:
+                    save_trajectory(traj, self.root)
+                    result = SlotResult(
+                        job.task, job.split, job.origin, slot, seed, steps=traj.num_steps,
+                        grasped=bool(traj.attributes.any()), attempts=retry + 1,
+                        seconds=time.perf_counter() - t0,
+                    )
+                    break
+            else:
+                result = SlotResult(job.task, job.split, job.origin, slot, None,
+                                    attempts=self.cfg.max_retries, seconds=time.perf_counter() - t0)
+            out.append(result)
+        return out
+
+    def close(self) -> None:
+        if self.scene is not None:
+            self.scene.close()
+            self.scene = None
+
+
+_WORKER: Worker | None = None
+
+
+def _init_worker(root: str, cfg: DataConfig) -> None:
+    global _WORKER
+    os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe threads: one per worker
+    import atexit
+
+    _WORKER = Worker(root, cfg)
+    atexit.register(_WORKER.close)
+
+
+def _run_job(job: Job) -> list[SlotResult]:
+    assert _WORKER is not None
+    return _WORKER.run_job(job)
+
+
+def generate(jobs: list[Job], root: str | Path, cfg: DataConfig, workers: int = 1,
+             progress: bool = True) -> list[SlotResult]:
+    """Run `jobs` on `workers` processes (spawned: each gets its own GL context)."""
+    import multiprocessing as mp
+
+    from tqdm import tqdm
+
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    results: list[SlotResult] = []
+    bar = tqdm(total=sum(len(j.slots) for j in jobs), unit="traj", disable=not progress)
+    if workers <= 1:
+        _init_worker(str(root), cfg)
+        try:
+            for job in jobs:
+                results += _run_job(job)
+                bar.update(len(job.slots))
+        finally:
+            assert _WORKER is not None
+            _WORKER.close()
+    else:
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(workers, initializer=_init_worker, initargs=(str(root), cfg)) as pool:
+            for res in pool.imap_unordered(_run_job, jobs):
+                results += res
+                bar.update(len(res))
+    bar.close()
+    return results

@@ -1,0 +1,100 @@
+"""Roll a scripted controller through a `Scene`, recording state per step for cheap replay.
+
+Rendering is the expensive part, so a rollout records only physics state; frames are
+rendered afterwards by restoring the states that will be stored (`render_steps`).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from awda.sim.env import Scene
+
+MAX_STEPS = 500  # Meta-World truncates here; stepping a raw env further raises
+
+Controller = Callable[[np.ndarray, Scene], np.ndarray]  # (obs, scene) -> action [4]
+
+
+@dataclass
+class Recording:
+    """Per-state arrays of one rollout (S states, S-1 actions, the last repeated on save)."""
+
+    tcp: list[np.ndarray] = field(default_factory=list)
+    hand: list[np.ndarray] = field(default_factory=list)
+    gripper: list[float] = field(default_factory=list)
+    action: list[np.ndarray] = field(default_factory=list)
+    success: list[bool] = field(default_factory=list)
+    physics: list[tuple[np.ndarray, ...]] = field(default_factory=list)
+
+    def record_state(self, scene: Scene, obs: np.ndarray, success: bool) -> None:
+        d = scene.data
+        self.tcp.append(scene.tcp())
+        self.hand.append(scene.hand())
+        self.gripper.append(float(obs[3]))
+        self.success.append(bool(success))
+        self.physics.append((d.qpos.copy(), d.qvel.copy(), d.mocap_pos.copy(), d.mocap_quat.copy()))
+
+    @property
+    def num_states(self) -> int:
+        return len(self.tcp)
+
+    def truncate(self, num_states: int) -> None:
+        for name in ("tcp", "hand", "gripper", "success", "physics"):
+            del getattr(self, name)[num_states:]
+        del self.action[num_states - 1:]
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        act = np.asarray(self.action, np.float32).reshape(-1, 4)
+        act = np.concatenate([act, act[-1:]], axis=0)  # no command follows the last state
+        return {
+            "tcp": np.asarray(self.tcp, np.float32),
+            "hand": np.asarray(self.hand, np.float32),
+            "gripper": np.asarray(self.gripper, np.float32),
+            "action": act,
+            "success": np.asarray(self.success, bool),
+        }
+
+
+def run(
+    scene: Scene, seed: int, controller: Controller, max_steps: int = MAX_STEPS,
+    stop: Callable[[Recording], bool] | None = None,
+) -> Recording:
+    """Reset to variation `seed` and step `controller` until `stop` says so or `max_steps`."""
+    obs = scene.reset(seed)
+    rec = Recording()
+    rec.record_state(scene, obs, False)
+    for _ in range(min(max_steps, MAX_STEPS)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # experts warn that their gains exceed the clip
+            act = np.clip(np.asarray(controller(obs, scene), np.float64), -1.0, 1.0)
+        obs, _, _, truncated, info = scene.env.step(act)
+        rec.action.append(act.astype(np.float32))
+        rec.record_state(scene, obs, bool(info.get("success", False)))
+        if truncated or (stop is not None and stop(rec)):
+            break
+    return rec
+
+
+def frame_schedule(num_states: int, max_frames: int) -> np.ndarray:
+    """Which states to store as frames: all if few, else `max_frames` evenly spaced
+    (the first and last always included), so 10 brackets hold >= 3 frames each."""
+    if num_states <= max_frames:
+        return np.arange(num_states, dtype=np.int32)
+    return np.unique(np.round(np.linspace(0, num_states - 1, max_frames)).astype(np.int32))
+
+
+def render_steps(scene: Scene, rec: Recording, steps: np.ndarray) -> np.ndarray:
+    """Restore each listed state and render it from the third-person camera."""
+    m, d = scene.model, scene.data
+    frames = []
+    for t in steps:
+        qpos, qvel, mpos, mquat = rec.physics[int(t)]
+        d.qpos[:], d.qvel[:], d.mocap_pos[:], d.mocap_quat[:] = qpos, qvel, mpos, mquat
+        mujoco.mj_forward(m, d)
+        frames.append(scene.rgb())
+    return np.stack(frames).astype(np.uint8)

@@ -1,0 +1,204 @@
+"""On-disk trajectories: one compressed `.npz` per trajectory, written atomically, checked on load.
+
+Layout (docs/DATA.md): ROOT/<split>/<origin>/<task>/<seed:09d>.npz. Each file holds the
+arrays of `Trajectory` plus `meta` (JSON: scalars, attribute names, provenance and a
+SHA-256 over every array), so a truncated or altered file is caught on load and named.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+FORMAT_VERSION = 1
+ATTRIBUTE_NAMES = ["object_in_gripper"]
+
+# name -> (dtype, trailing shape; None = the step count S or frame count N decided per file)
+ARRAY_SPECS: dict[str, tuple[str, tuple]] = {
+    "frames": ("uint8", ("N", "H", "W", 3)),
+    "frame_steps": ("int32", ("N",)),
+    "tcp": ("float32", ("S", 3)),
+    "hand": ("float32", ("S", 3)),
+    "gripper": ("float32", ("S",)),
+    "action": ("float32", ("S", 4)),
+    "attributes": ("uint8", ("S", "K")),
+    "success": ("bool", ("S",)),
+    "camera": ("float64", (4, 4)),
+}
+
+
+class CorruptTrajectoryError(ValueError):
+    """A trajectory file that cannot be read or fails its integrity check."""
+
+
+@dataclass
+class Trajectory:
+    """One rollout. Per-step arrays have S rows; row 0 is the initial state.
+
+    `action[t]` is the command sent in state t (the last row repeats the one before:
+    nothing follows the final state). `frames[i]` shows state `frame_steps[i]`.
+    """
+
+    task: str
+    seed: int
+    origin: str  # "expert" | "synth"
+    split: str  # "train" | "val" | "eval"
+    frames: np.ndarray
+    frame_steps: np.ndarray
+    tcp: np.ndarray
+    hand: np.ndarray
+    gripper: np.ndarray
+    action: np.ndarray
+    attributes: np.ndarray
+    success: np.ndarray
+    camera: np.ndarray
+    attribute_names: list[str] = field(default_factory=lambda: list(ATTRIBUTE_NAMES))
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def num_steps(self) -> int:
+        return int(self.tcp.shape[0])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in ARRAY_SPECS}
+
+    def validate(self) -> None:
+        """Raise ValueError unless dtypes, shapes and cross-array sizes agree."""
+        arrs = self.arrays()
+        dims: dict[str, int] = {"K": len(self.attribute_names)}
+        for name, (dtype, shape) in ARRAY_SPECS.items():
+            a = arrs[name]
+            if a.dtype != np.dtype(dtype):
+                raise ValueError(f"{name}: dtype {a.dtype}, expected {dtype}")
+            if a.ndim != len(shape):
+                raise ValueError(f"{name}: shape {a.shape}, expected {shape}")
+            for got, want in zip(a.shape, shape, strict=True):
+                if isinstance(want, str):
+                    if dims.setdefault(want, got) != got:
+                        raise ValueError(f"{name}: size {got} for {want}, expected {dims[want]}")
+                elif got != want:
+                    raise ValueError(f"{name}: shape {a.shape}, expected {shape}")
+        if dims["S"] < 2 or dims["N"] < 1:
+            raise ValueError("a trajectory needs >= 2 steps and >= 1 frame")
+        fs = self.frame_steps
+        if fs[0] != 0 or np.any(np.diff(fs) <= 0) or fs[-1] >= dims["S"]:
+            raise ValueError("frame_steps must start at 0, increase, and stay below S")
+
+
+def _digest(arrays: dict[str, np.ndarray]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def relative_path(split: str, origin: str, task: str, seed: int) -> Path:
+    return Path(split) / origin / task / f"{seed:09d}.npz"
+
+
+def save_trajectory(traj: Trajectory, root: str | Path) -> Path:
+    """Write `traj` under `root` atomically (temp file + rename); returns the final path."""
+    traj.validate()
+    path = Path(root) / relative_path(traj.split, traj.origin, traj.task, traj.seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = traj.arrays()
+    meta = {
+        "format_version": FORMAT_VERSION,
+        "task": traj.task, "seed": int(traj.seed), "origin": traj.origin, "split": traj.split,
+        "attribute_names": list(traj.attribute_names), "provenance": traj.provenance,
+        "sha256": _digest(arrays),
+    }
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_trajectory(path: str | Path) -> Trajectory:
+    """Read and verify one trajectory file; `CorruptTrajectoryError` names a bad file."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            arrays = {name: z[name] for name in ARRAY_SPECS}
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        raise CorruptTrajectoryError(f"{path}: unreadable trajectory file ({e})") from e
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise CorruptTrajectoryError(f"{path}: format version {meta.get('format_version')}")
+    if _digest(arrays) != meta.get("sha256"):
+        raise CorruptTrajectoryError(f"{path}: checksum mismatch")
+    traj = Trajectory(
+        task=meta["task"], seed=meta["seed"], origin=meta["origin"], split=meta["split"],
+        attribute_names=meta["attribute_names"], provenance=meta["provenance"], **arrays,
+    )
+    try:
+        traj.validate()
+    except ValueError as e:
+        raise CorruptTrajectoryError(f"{path}: {e}") from e
+    return traj
+
+
+@dataclass(frozen=True)
+class Entry:
+    """Where one trajectory lives; cheap to list, loaded on demand."""
+
+    split: str
+    origin: str
+    task: str
+    seed: int
+    path: Path
+
+
+class TrajectoryStore:
+    """Index of a data root: lists trajectories by split/task/origin, loads them lazily."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise FileNotFoundError(f"no data set at {self.root}")
+        self._entries = sorted(self._scan(), key=lambda e: (e.split, e.origin, e.task, e.seed))
+
+    def _scan(self) -> Iterator[Entry]:
+        for path in self.root.glob("*/*/*/*.npz"):
+            if path.name.startswith("."):
+                continue  # an unfinished atomic write
+            split, origin, task = path.parts[-4:-1]
+            yield Entry(split, origin, task, int(path.stem), path)
+
+    def entries(
+        self, split: str | None = None, origin: str | None = None,
+        task: str | None = None, tasks: list[str] | tuple[str, ...] | None = None,
+    ) -> list[Entry]:
+        """Entries matching every filter given (None = any)."""
+        return [
+            e for e in self._entries
+            if (split is None or e.split == split) and (origin is None or e.origin == origin)
+            and (task is None or e.task == task) and (tasks is None or e.task in tasks)
+        ]
+
+    def tasks(self, split: str | None = None, origin: str | None = None) -> list[str]:
+        return sorted({e.task for e in self.entries(split=split, origin=origin)})
+
+    def load(self, entry: Entry) -> Trajectory:
+        return load_trajectory(entry.path)
+
+    def __len__(self) -> int:
+        return len(self._entries)

@@ -1,0 +1,135 @@
+"""Meta-World v3 scenes: one task, any variation seed, the project's cameras and renderers.
+
+One `Scene` per process (rendering several envs in one process can corrupt images).
+Generation and evaluation both use it, so the camera the model is trained with is the
+camera it is evaluated with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+
+from awda.sim import camera as cam
+from awda.sim.render import fast_renderer, render
+
+if TYPE_CHECKING:
+    from metaworld.sawyer_xyz_env import SawyerXYZEnv
+
+THIRD_PERSON_SLOT = "corner"  # an existing world-fixed camera, re-posed to THIRD_PERSON
+EYE_IN_HAND = "gripperPOV"  # follows the hand, looks down; behindGripper is blocked by the arm
+
+
+@dataclass
+class DepthView:
+    """An eye-in-hand depth image with what is needed to back-project it (OpenCV axes)."""
+
+    depth: np.ndarray  # float32 [H, W], metric z-depth along the optical axis, row 0 at top
+    position: np.ndarray  # [3] camera centre in the robot frame
+    rotation: np.ndarray  # [3, 3] columns = camera x right, y down, z forward (robot frame)
+    intrinsics: tuple[float, float, float, float]  # fx, fy, cx, cy in pixels
+
+
+def make_env(task: str, seed: int) -> SawyerXYZEnv:
+    """A goal-observable Meta-World env of `task` reset to variation `seed` (deterministic)."""
+    from metaworld.env_dict import ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE as envs
+
+    env = envs[f"{task}-goal-observable"](seed=seed)
+    reset_variation(env, seed)
+    return env
+
+
+def reset_variation(env: SawyerXYZEnv, seed: int) -> np.ndarray:
+    """Reset `env` to variation `seed`; returns the first observation.
+
+    Only the env's own RNG picks variations (reset(seed=) is ignored in Meta-World), so we
+    reseed it and let the next reset draw a fresh, seeded random vector.
+    """
+    u = env.unwrapped
+    u.seed(seed)
+    u._freeze_rand_vec = False
+    u.seeded_rand_vec = True
+    obs, _ = env.reset()
+    return obs
+
+
+class Scene:
+    """A task's env plus the project's third-person RGB and eye-in-hand depth renderers."""
+
+    def __init__(self, task: str, image_size: int = 112, depth_size: int = 64, seed: int = 0):
+        self.task = task
+        self.env = make_env(task, seed)
+        self.model: mujoco.MjModel = self.env.unwrapped.model
+        self.data: mujoco.MjData = self.env.unwrapped.data
+        self.cam_id = self._pose_third_person()
+        self.eih_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, EYE_IN_HAND)
+        self.image_size = image_size
+        self.depth_size = depth_size
+        self._rgb = fast_renderer(self.model, image_size, image_size)
+        self._depth = (
+            fast_renderer(self.model, depth_size, depth_size, depth=True) if depth_size else None
+        )
+        mujoco.mj_forward(self.model, self.data)
+        self.camera_matrix = cam.camera_matrix(
+            self.data.cam_xpos[self.cam_id], self.data.cam_xmat[self.cam_id],
+            float(self.model.cam_fovy[self.cam_id]), image_size, image_size,
+        )
+
+    def _pose_third_person(self) -> int:
+        cid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, THIRD_PERSON_SLOT)
+        spec = cam.THIRD_PERSON
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, spec.rotation().reshape(-1))
+        self.model.cam_pos[cid] = spec.position()
+        self.model.cam_quat[cid] = quat
+        self.model.cam_fovy[cid] = spec.fovy
+        return cid
+
+    def reset(self, seed: int) -> np.ndarray:
+        """Start variation `seed`; returns the first observation."""
+        return reset_variation(self.env, seed)
+
+    def rgb(self) -> np.ndarray:
+        """Third-person RGB of the current state: uint8 [H, W, 3], upright, row 0 at top."""
+        return render(self._rgb, self.data, self.cam_id)
+
+    def depth(self) -> DepthView:
+        """Eye-in-hand depth of the current state, with its pose and intrinsics."""
+        if self._depth is None:
+            raise RuntimeError("Scene was created without a depth renderer (depth_size=0)")
+        d = render(self._depth, self.data, self.eih_id).astype(np.float32)
+        pos, rot = cam.opencv_pose(self.data.cam_xpos[self.eih_id], self.data.cam_xmat[self.eih_id])
+        fovy = float(self.model.cam_fovy[self.eih_id])
+        return DepthView(d, pos, rot, cam.opencv_intrinsics(fovy, self.depth_size, self.depth_size))
+
+    def tcp(self) -> np.ndarray:
+        """Tool centre point (fingertip centre), the project's end-effector point."""
+        return np.array(self.env.unwrapped.tcp_center, dtype=np.float64)
+
+    def hand(self) -> np.ndarray:
+        return np.array(self.data.body("hand").xpos, dtype=np.float64)
+
+    def close(self) -> None:
+        """Free renderers and env (EGL prints teardown noise otherwise)."""
+        for r in (self._rgb, self._depth):
+            if r is not None:
+                r.close()
+        self._rgb = self._depth = None
+        self.env.close()
+
+    def __enter__(self) -> Scene:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def backproject_depth(view: DepthView, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Robot-frame points of depth pixels (row, col) using the view's OpenCV intrinsics/pose."""
+    fx, fy, cx, cy = view.intrinsics
+    d = view.depth[rows, cols].astype(np.float64)
+    pc = np.stack([(cols - cx) / fx * d, (rows - cy) / fy * d, d], axis=-1)
+    return view.position + pc @ view.rotation.T

@@ -1,0 +1,1 @@
+"""Pictures a person can open: contact sheets of trajectories and labels."""
