@@ -9,6 +9,8 @@ import sys
 # Each module defines `register(subparsers)`, adding its sub-command with `func` set.
 SUBCOMMAND_MODULES = [
     "awda.link.cli",
+    "awda.data.cli",
+    "awda.viz.cli",
 ]
 
 
