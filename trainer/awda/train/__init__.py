@@ -1,0 +1,1 @@
+"""Training: samples, augmentation, ADM, the loop, DDP and offline validation."""

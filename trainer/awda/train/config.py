@@ -1,0 +1,156 @@
+"""Typed training config (LeRobot-style nested dataclasses) loaded from preset files.
+
+A preset is configs/train/<name>.yaml; `--set section.key=value` overrides any field. The
+resolved config is written into the run folder and hashed into the exported manifest.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from awda.model.config import ModelConfig
+
+ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
+
+
+def presets_dir() -> Path:
+    """configs/train at the repository root (two levels above the package)."""
+    return Path(__file__).resolve().parents[3] / "configs" / "train"
+
+
+@dataclass
+class DataConfig:
+    root: str = "data/metaworld"
+    # Data-helper preset that `awda train` generates when `root` is missing (None: never).
+    generate_preset: str | None = "cpu"
+    use_ts: bool = True  # trajectory synthesis; off = the "no additional data" ablation
+    ts_fraction: float = 1 / 3  # share of training draws that are TS self-pairs
+    gt_points: int = 50  # ground-truth points sampled evenly over the target trajectory
+    num_workers: int = 1
+    cache_mb: int = 1500  # per loader process: decoded trajectories kept in memory
+    val_samples: int = 60  # fixed pairs per validation pool
+
+
+@dataclass
+class AugmentConfig:
+    enabled: bool = True
+    hue: float = 0.4  # max hue rotation, fraction of a turn
+    saturation: float = 0.4
+    value: float = 0.4
+    # Crop/translate limits as fractions of the image side: the authors' 12 px (rows) and
+    # 16 px (columns), at their 224 px.
+    crop: tuple[float, float] = (12 / 224, 16 / 224)
+    translate: tuple[float, float] = (12 / 224, 16 / 224)
+    flip_h: float = 0.5
+    flip_v: float = 0.5
+
+
+@dataclass
+class LossConfig:
+    gamma: float = 0.001
+    attr_weight: float = 0.2  # weight of the attribute dimension (labels stay 0.2 * attr)
+    points: int = 60  # interpolated points per predicted set
+
+
+@dataclass
+class Config:
+    preset: str = "cpu"
+    ablation: str = "full"
+    seed: int = 0
+    steps: int = 2000
+    batch_size: int = 30
+    lr: float = 5e-4
+    weight_decay: float = 0.0  # the authors' AdamW with no decay
+    adm: bool = True
+    adm_prob: float = 1.0  # the authors' code mixes every sample; the paper keeps some clean
+    threads: int = 2
+    device: str = "auto"
+    log_every: int = 10
+    val_every: int = 250
+    ckpt_every: int = 250
+    keep_checkpoints: int = 5
+    model: ModelConfig = field(default_factory=ModelConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+    loss: LossConfig = field(default_factory=LossConfig)
+
+    def resolved(self) -> Config:
+        """Apply the ablation switch; a copy, so the file's values stay visible in it."""
+        if self.ablation not in ABLATIONS:
+            raise ValueError(f"ablation {self.ablation!r} not in {ABLATIONS}")
+        cfg = dataclasses.replace(
+            self, model=dataclasses.replace(self.model), data=dataclasses.replace(self.data)
+        )
+        if self.ablation in ("no_adm", "only_waypoints"):
+            cfg.adm = False
+        if self.ablation in ("no_ts", "only_waypoints"):
+            cfg.data.use_ts = False
+        if self.ablation == "single_head":
+            cfg.model.heads = 1
+        return cfg
+
+    def to_dict(self) -> dict[str, Any]:
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    def hash(self) -> str:
+        """SHA-256 of the canonical JSON of the whole config."""
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()
+
+
+def _build(cls: type, values: dict[str, Any], where: str) -> Any:
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    kwargs: dict[str, Any] = {}
+    for key, val in values.items():
+        if key not in fields:
+            raise KeyError(f"unknown setting {where}{key} (known: {', '.join(fields)})")
+        sub = (
+            {
+                "model": ModelConfig,
+                "data": DataConfig,
+                "augment": AugmentConfig,
+                "loss": LossConfig,
+            }.get(key)
+            if cls is Config
+            else None
+        )
+        kwargs[key] = _build(sub, val or {}, f"{key}.") if sub else val
+    obj = cls(**kwargs)
+    for name in ("crop", "translate"):
+        if isinstance(getattr(obj, name, None), list):
+            setattr(obj, name, tuple(getattr(obj, name)))
+    return obj
+
+
+def _set(tree: dict[str, Any], dotted: str, value: Any) -> None:
+    keys = dotted.split(".")
+    for k in keys[:-1]:
+        tree = tree.setdefault(k, {})
+    tree[keys[-1]] = value
+
+
+def load_config(preset: str, overrides: list[str] | None = None) -> Config:
+    """Config from a preset name (configs/train/<name>.yaml) or a YAML path, plus overrides."""
+    path = Path(preset)
+    if not path.suffix:
+        path = presets_dir() / f"{preset}.yaml"
+    if not path.exists():
+        raise FileNotFoundError(f"no training preset {preset!r} ({path})")
+    tree = yaml.safe_load(path.read_text()) or {}
+    for item in overrides or []:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise ValueError(f"override {item!r} is not key=value")
+        _set(tree, key.strip(), yaml.safe_load(text))
+    return _build(Config, tree, "")
+
+
+def save_config(cfg: Config, path: str | Path) -> None:
+    """Write the resolved config as YAML."""
+    Path(path).write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False))

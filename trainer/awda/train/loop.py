@@ -1,0 +1,161 @@
+"""The training loop: sample, (ADM), forward, soft-DTW, AdamW step; validate; checkpoint."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+from torch.nn.parallel import DistributedDataParallel
+from tqdm import tqdm
+
+from awda.data.storage import TrajectoryStore
+from awda.model.net import WaypointNet, count_parameters, select_head
+from awda.model.waypoints import project
+from awda.train import ddp
+from awda.train.adm import asymmetric_demo_mixup
+from awda.train.checkpoint import load_latest, save_checkpoint
+from awda.train.config import Config, save_config
+from awda.train.logs import RunLogger
+from awda.train.loss import waypoint_loss
+from awda.train.metrics import evaluate
+from awda.train.samples import FixedPairs, StepBatches, TrainPairs
+
+
+def _init_depth(model: WaypointNet, data: TrainPairs) -> None:
+    """Start the w outputs at the data's mean camera depth."""
+    s = [data[i] for i in range(8)]
+    cam = torch.stack([x["camera"] for x in s])
+    xyz = torch.stack([x["target"][:, :3] for x in s]).double()
+    model.readout.init_depth(project(xyz, cam)[..., 2].mean().item())
+
+
+def _loader(ds: torch.utils.data.Dataset, cfg: Config, **kw: Any) -> torch.utils.data.DataLoader:
+    workers = cfg.data.num_workers
+    return torch.utils.data.DataLoader(
+        ds,
+        num_workers=workers,
+        persistent_workers=workers > 0,
+        prefetch_factor=2 if workers else None,
+        **kw,
+    )
+
+
+def validation_loaders(
+    store: TrajectoryStore, cfg: Config
+) -> dict[str, torch.utils.data.DataLoader]:
+    """`val` (held-out variations of training tasks) and `eval` (held-out tasks, monitoring
+    only: nothing is selected by it)."""
+    out = {}
+    for split in ("val", "eval"):
+        ds = FixedPairs(store, cfg, split, cfg.data.val_samples)
+        if len(ds):
+            out[split] = torch.utils.data.DataLoader(ds, batch_size=cfg.batch_size)
+    return out
+
+
+def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
+    """Train (or resume) `cfg` in `run_dir`; returns the last metrics. DDP under torchrun."""
+    run_dir = Path(run_dir)
+    dist = ddp.setup(cfg.device)
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed + dist.rank)
+    store = TrajectoryStore(cfg.data.root)
+    data = TrainPairs(store, cfg)
+    model = WaypointNet(cfg.model)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    state = load_latest(run_dir / "checkpoints")
+    step = 0
+    if state is not None:
+        if state["config_hash"] != cfg.hash():
+            raise ValueError(f"{run_dir} holds a run of another config; use a new --run-dir")
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optim"])
+        torch.set_rng_state(state["rng"])
+        step = state["step"]
+    else:
+        _init_depth(model, data)
+    model.to(dist.device)
+    net = DistributedDataParallel(model) if dist.world > 1 else model
+    logger = None
+    if dist.main:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        save_config(cfg, run_dir / "config.yaml")
+        logger = RunLogger(run_dir)
+        print(
+            f"run {run_dir}: {count_parameters(model) / 1e6:.2f} M params, "
+            f"{data.summary()['tasks']} tasks, resuming at step {step}"
+            if step
+            else f"run {run_dir}: {count_parameters(model) / 1e6:.2f} M params, "
+            f"{data.summary()['tasks']} tasks, {len(data.synth)} TS trajectories"
+        )
+    val = validation_loaders(store, cfg) if dist.main else {}
+    batches = iter(
+        _loader(data, cfg, batch_sampler=StepBatches(step, cfg.batch_size, dist.rank, dist.world))
+    )
+    bar = tqdm(total=cfg.steps, initial=step, disable=not dist.main, unit="step", smoothing=0.05)
+    metrics: dict[str, Any] = {}
+    t_data = t_step = 0.0
+    while step < cfg.steps:
+        t0 = time.perf_counter()
+        batch = {k: v.to(dist.device) for k, v in next(batches).items()}
+        t1 = time.perf_counter()
+        demo, obs = batch["demo"].float() / 255.0, batch["obs"].float() / 255.0
+        if cfg.adm:  # seeded by the step, so a resumed run mixes the same way
+            gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step * 97 + dist.rank)
+            demo, obs = asymmetric_demo_mixup(demo, obs, cfg.adm_prob, gen)
+        pred = select_head(net(demo, obs), batch["head"])
+        loss, sets = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], cfg.loss)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        step += 1
+        t_data, t_step = t_data + t1 - t0, t_step + time.perf_counter() - t1
+        bar.update(1)
+        if logger and (step % cfg.log_every == 0 or step == cfg.steps):
+            n = cfg.log_every if step % cfg.log_every == 0 else step % cfg.log_every
+            row = {
+                "loss": loss.item(),
+                **{f"set{k + 1}": v.item() for k, v in enumerate(sets)},
+                "data_s": t_data / n,
+                "compute_s": t_step / n,
+                "samples_per_s": n * cfg.batch_size * dist.world / (t_data + t_step),
+                "ts_share": (batch["head"] == 1).float().mean().item(),
+            }
+            logger.log("train", step, row)
+            bar.set_postfix(loss=f"{row['loss']:.3f}", sps=f"{row['samples_per_s']:.1f}")
+            metrics["train"], t_data, t_step = row, 0.0, 0.0
+        if logger and (step % cfg.val_every == 0 or step == cfg.steps):
+            for split, loader in val.items():
+                metrics[split] = evaluate(model, loader, cfg.loss, dist.device)
+                logger.log(split, step, metrics[split])
+            bar.write(
+                f"step {step}: "
+                + ", ".join(
+                    f"{s} sdtw {m['soft_dtw']:.3f} in10cm {m['within_10cm']:.2f}"
+                    for s, m in metrics.items()
+                    if s in val
+                )
+            )
+        if dist.main and (step % cfg.ckpt_every == 0 or step == cfg.steps):
+            save_checkpoint(
+                run_dir / "checkpoints",
+                step,
+                {
+                    "step": step,
+                    "model": model.state_dict(),
+                    "optim": opt.state_dict(),
+                    "rng": torch.get_rng_state(),
+                    "config": cfg.to_dict(),
+                    "config_hash": cfg.hash(),
+                    "data": data.summary(),
+                    "metrics": metrics,
+                },
+                cfg.keep_checkpoints,
+            )
+    bar.close()
+    if logger:
+        logger.close()
+    ddp.cleanup()
+    return metrics

@@ -1,0 +1,42 @@
+"""Soft-DTW between each predicted set's interpolated polyline and the ground truth."""
+
+from __future__ import annotations
+
+import torch
+
+from awda.model.softdtw import soft_dtw
+from awda.model.waypoints import SETS, back_project, interpolate_set
+from awda.train.config import LossConfig
+
+LABEL_SCALE = 0.2  # attribute labels are 0.2 * attr, so "on" is a raw output above 0.1
+
+
+def to_robot_frame(pred: torch.Tensor, camera: torch.Tensor) -> torch.Tensor:
+    """[B, K, 3 + k] (u, v, w, a...) -> (x, y, z, a...) with each sample's camera."""
+    return torch.cat((back_project(pred[..., :3], camera), pred[..., 3:]), -1)
+
+
+def waypoint_loss(
+    pred: torch.Tensor,
+    camera: torch.Tensor,
+    start: torch.Tensor,
+    target: torch.Tensor,
+    cfg: LossConfig,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Mean soft-DTW over the 5 sets and the batch; also the per-set means [5].
+
+    pred [B, 15, 3 + k] raw, camera [B, 4, 4], start [B, 3] (ground-truth tcp at t = 0),
+    target [B, P, 3 + k] (tcp, 0/1 attributes).
+    """
+    pts = to_robot_frame(pred, camera)
+    # Both sides' attribute dims are scaled so that weight 0.2 is METHOD.md's loss exactly
+    # while the meaning of the raw output (labels 0.2 * attr, threshold 0.1) never changes.
+    scale = cfg.attr_weight / LABEL_SCALE
+    gt = torch.cat((target[..., :3], target[..., 3:] * (LABEL_SCALE * scale)), -1)
+    per_set = []
+    for a, b in SETS:
+        line = interpolate_set(pts[:, a:b], start, cfg.points)
+        line = torch.cat((line[..., :3], line[..., 3:] * scale), -1)
+        per_set.append(soft_dtw(line, gt, cfg.gamma).mean())
+    sets = torch.stack(per_set)
+    return sets.mean(), sets.detach()

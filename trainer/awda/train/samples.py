@@ -1,0 +1,173 @@
+"""Training and validation samples: (demo frames, o1, camera, start, ground-truth points).
+
+A task-driven sample pairs two different trajectories of one task (demo, target); a TS
+sample pairs a synthesized trajectory with itself and is routed to head 1. Everything a
+sample draws comes from a generator seeded by (seed, index), so a run is reproducible and
+resumes exactly.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from awda.data.splits import HELDOUT_TASKS
+from awda.data.storage import Entry, Trajectory, TrajectoryStore
+from awda.train.augment import augment_clip, fold_into_camera, resize, to_float, to_uint8
+from awda.train.config import Config
+
+TASK_HEAD, TS_HEAD = 0, 1
+
+
+def bracket_indices(n: int, t: int, rng: np.random.Generator | None) -> np.ndarray:
+    """t frame indices out of n: one per equal bracket, first and last forced.
+
+    With rng None the middle of each bracket is taken (deterministic validation).
+    """
+    edges = np.linspace(0, n, t + 1)
+    lo = np.floor(edges[:-1]).astype(int)
+    hi = np.maximum(np.ceil(edges[1:]).astype(int) - 1, lo)  # inclusive; short videos repeat
+    idx = (lo + hi) // 2 if rng is None else rng.integers(lo, hi + 1)
+    idx = np.clip(idx, 0, n - 1)
+    idx[0], idx[-1] = 0, n - 1
+    return idx
+
+
+def ground_truth(traj: Trajectory, points: int) -> np.ndarray:
+    """[points, 3 + k]: tcp and 0/1 attributes at evenly spaced steps of the whole trajectory."""
+    steps = np.round(np.linspace(0, traj.num_steps - 1, points)).astype(int)
+    return np.concatenate((traj.tcp[steps], traj.attributes[steps].astype(np.float32)), 1)
+
+
+def interaction_point(traj: Trajectory) -> np.ndarray:
+    """The first grasp point when the trajectory grasps, else its final tcp (DESIGN.md)."""
+    on = np.flatnonzero(traj.attributes[:, 0]) if traj.attributes.shape[1] else []
+    return traj.tcp[on[0] if len(on) else -1].astype(np.float32)
+
+
+class _Cache:
+    """Decoded trajectories kept up to a byte budget (per process); no eviction."""
+
+    def __init__(self, store: TrajectoryStore, budget_mb: int) -> None:
+        self.store, self.budget, self.used = store, budget_mb * 2**20, 0
+        self.items: dict[Any, Trajectory] = {}
+
+    def get(self, entry: Entry) -> Trajectory:
+        traj = self.items.get(entry.path)
+        if traj is None:
+            traj = self.store.load(entry)
+            size = traj.frames.nbytes + traj.tcp.nbytes * 4
+            if self.used + size <= self.budget:
+                self.items[entry.path], self.used = traj, self.used + size
+        return traj
+
+
+def _sample(
+    demo: Trajectory, target: Trajectory, head: int, cfg: Config, rng: np.random.Generator | None
+) -> dict[str, Any]:
+    """One sample; rng None: no augmentation, middle-of-bracket frames."""
+    m = cfg.model
+    idx = bracket_indices(len(demo.frames), m.frames, rng)
+    camera = target.camera.astype(np.float64)
+    if rng is not None and cfg.augment.enabled:
+        # Flips are shared by demo and target (a mirrored task needs a mirrored demo);
+        # crop, translate and colour are drawn separately for each.
+        fh, fv = rng.random() < cfg.augment.flip_h, rng.random() < cfg.augment.flip_v
+        demo_frames, _ = augment_clip(demo.frames[idx], rng, cfg.augment, m.image_size, fh, fv)
+        obs, affine = augment_clip(target.frames[:1], rng, cfg.augment, m.image_size, fh, fv)
+        camera = fold_into_camera(affine, camera)
+    else:
+        demo_frames = to_uint8(resize(to_float(demo.frames[idx]), m.image_size))
+        obs = to_uint8(resize(to_float(target.frames[:1]), m.image_size))
+    return {
+        "demo": torch.from_numpy(demo_frames),
+        "obs": torch.from_numpy(obs[0]),
+        "camera": torch.from_numpy(camera),
+        "start": torch.from_numpy(target.tcp[0].astype(np.float32)),
+        "target": torch.from_numpy(ground_truth(target, cfg.data.gt_points)),
+        "interaction": torch.from_numpy(interaction_point(target)),
+        "head": torch.tensor(head),
+    }
+
+
+class TrainPairs(torch.utils.data.Dataset):
+    """Index i -> a random training sample drawn with a generator seeded by (seed, i)."""
+
+    def __init__(self, store: TrajectoryStore, cfg: Config) -> None:
+        self.cfg, self.cache = cfg, _Cache(store, cfg.data.cache_mb)
+        by_task: dict[str, list[Entry]] = {}
+        for e in store.entries(split="train", origin="expert"):
+            by_task.setdefault(e.task, []).append(e)
+        self.tasks = {t: es for t, es in sorted(by_task.items()) if len(es) >= 2}
+        self.synth = store.entries(split="train", origin="synth") if cfg.data.use_ts else []
+        leaked = (set(self.tasks) | {e.task for e in self.synth}) & set(HELDOUT_TASKS)
+        if leaked:
+            raise ValueError(f"held-out tasks in the training data: {sorted(leaked)}")
+        if not self.tasks:
+            raise ValueError(f"{store.root}: no training task with >= 2 expert trajectories")
+        self.task_names = list(self.tasks)
+
+    def __len__(self) -> int:
+        return 2**62  # indices are (step, rank, slot); the sampler never runs out
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        rng = np.random.default_rng([self.cfg.seed, index])
+        if self.synth and rng.random() < self.cfg.data.ts_fraction:
+            traj = self.cache.get(self.synth[rng.integers(len(self.synth))])
+            return _sample(traj, traj, TS_HEAD, self.cfg, rng)
+        entries = self.tasks[self.task_names[rng.integers(len(self.task_names))]]
+        a, b = rng.choice(len(entries), 2, replace=False)
+        return _sample(
+            self.cache.get(entries[a]), self.cache.get(entries[b]), TASK_HEAD, self.cfg, rng
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """Data counts for the manifest."""
+        return {
+            "tasks": len(self.tasks),
+            "trajectories": sum(map(len, self.tasks.values())),
+            "synthesized": len(self.synth),
+            "heldout_tasks": list(HELDOUT_TASKS),
+        }
+
+
+class FixedPairs(torch.utils.data.Dataset):
+    """A fixed list of unaugmented (demo, target) pairs of one split, for validation."""
+
+    def __init__(
+        self, store: TrajectoryStore, cfg: Config, split: str, count: int, seed: int = 1234
+    ) -> None:
+        self.cfg, self.store = cfg, store
+        by_task: dict[str, list[Entry]] = {}
+        for e in store.entries(split=split, origin="expert"):
+            by_task.setdefault(e.task, []).append(e)
+        tasks = sorted(t for t, es in by_task.items() if len(es) >= 2)
+        rng = np.random.default_rng(seed)
+        self.pairs: list[tuple[Entry, Entry]] = []
+        for i in range(count if tasks else 0):  # round robin over tasks: every task counts
+            es = by_task[tasks[i % len(tasks)]]
+            a, b = rng.choice(len(es), 2, replace=False)
+            self.pairs.append((es[a], es[b]))
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    def __getitem__(self, index: int) -> dict[str, Any]:
+        demo, target = (self.store.load(e) for e in self.pairs[index])
+        return _sample(demo, target, TASK_HEAD, self.cfg, None)
+
+
+class StepBatches(torch.utils.data.Sampler):
+    """Batches of indices for steps start, start + 1, ...: rank r of w takes its own slice."""
+
+    def __init__(self, start_step: int, batch: int, rank: int = 0, world: int = 1) -> None:
+        self.start, self.batch, self.rank, self.world = start_step, batch, rank, world
+
+    def __iter__(self):  # noqa: ANN204
+        step = self.start
+        while True:
+            base = (step * self.world + self.rank) * self.batch
+            yield list(range(base, base + self.batch))
+            step += 1
