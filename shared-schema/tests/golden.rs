@@ -30,12 +30,18 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// A value as `serde_json::to_string` writes it: f32 fields in their shortest form
+/// (`to_value` would widen them to f64 digits).
+fn as_written<T: serde::Serialize>(value: &T) -> Value {
+    serde_json::from_str(&serde_json::to_string(value).unwrap()).unwrap()
+}
+
 /// The readable description of every message, with its frame in hex.
 fn description() -> Value {
     let messages: Vec<Value> = golden_messages()
         .iter()
         .map(|(name, msg)| {
-            json!({"name": name, "file": format!("{name}.frame"), "message": msg, "frame_hex": hex(&encode(msg))})
+            json!({"name": name, "file": format!("{name}.frame"), "message": as_written(msg), "frame_hex": hex(&encode(msg))})
         })
         .collect();
     json!({
@@ -132,7 +138,7 @@ fn expected_files() -> Vec<(String, Vec<u8>)> {
     files.push(("messages.json".into(), pretty(&description())));
     files.push((
         "manifest.json".into(),
-        pretty(&serde_json::to_value(manifest()).unwrap()),
+        pretty(&as_written(&manifest())),
     ));
     files.push((
         "robot_profile.toml".into(),

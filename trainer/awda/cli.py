@@ -11,6 +11,8 @@ SUBCOMMAND_MODULES = [
     "awda.link.cli",
     "awda.data.cli",
     "awda.viz.cli",
+    "awda.train.cli",
+    "awda.export.cli",
 ]
 
 
