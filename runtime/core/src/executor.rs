@@ -1,0 +1,341 @@
+//! The plan executor: one control step in, one command out.
+//!
+//! It owns the plan, the running primitive, the localiser's buffers and the safety
+//! state. Every path through [`Executor::step`] ends in a [`Command`]; bad input,
+//! missing depth, a late state, a timed-out primitive or an earlier error all give the
+//! safe hold (zero delta, gripper command unchanged) with the reason in the status.
+
+use crate::localise::{LocaliseError, Localiser, ObjectFix};
+use crate::plan::{prepare_plan, PlanError, PreparedPlan};
+use crate::primitive::{Active, Limits, Outcome};
+use crate::safety::{finite3, hold, sanitise, Watchdog};
+use crate::table::TransitionTable;
+use awda_schema::message::{Command, EpisodeSummary, PlanReport, State};
+use awda_schema::{HoldReason, Intrinsics, Plan, Primitive, Status, Vec3};
+use heapless::Vec;
+
+/// Most events kept per step.
+pub const MAX_EVENTS: usize = 8;
+
+/// Something worth a log line, produced by the last step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ExecutorEvent {
+    /// Waypoint reached (index).
+    Reached(u8),
+    /// A primitive ran out of steps at this waypoint.
+    Aborted(u8, Primitive),
+    /// A grasp closed on nothing at this waypoint.
+    GraspMissed(u8),
+    /// Localisation found the object here.
+    Located(ObjectFix),
+    /// Localisation found no object (the grasp falls back on the plan's point).
+    NoObject,
+    /// The input was refused; the text says why.
+    BadInput(&'static str),
+    /// The state came later than the watchdog allows.
+    Watchdog,
+    /// The episode's step limit is reached.
+    StepLimit,
+}
+
+/// The executor. About 50 KiB (the localiser's buffers): create it once at start-up.
+pub struct Executor {
+    lim: Limits,
+    table: TransitionTable,
+    localiser: Localiser,
+    intrinsics: Intrinsics,
+    plan: Option<PreparedPlan>,
+    index: usize,
+    active: Option<Active>,
+    last_gripper: f32,
+    asked_depth: bool,
+    faulted: bool,
+    watchdog: Watchdog,
+    episode: u32,
+    steps: u32,
+    reached: u8,
+    aborts: u16,
+    holds: u32,
+    events: Vec<ExecutorEvent, MAX_EVENTS>,
+}
+
+impl Executor {
+    /// An executor for a robot; `intrinsics` are the expected eye-in-hand ones until an
+    /// episode brings the real ones.
+    pub fn new(lim: Limits, table: TransitionTable, intrinsics: Intrinsics) -> Self {
+        Self {
+            lim,
+            table,
+            localiser: Localiser::default(),
+            intrinsics,
+            plan: None,
+            index: 0,
+            active: None,
+            last_gripper: lim.gripper.open,
+            asked_depth: false,
+            faulted: false,
+            watchdog: Watchdog::new(lim.safety.watchdog_ms),
+            episode: 0,
+            steps: 0,
+            reached: 0,
+            aborts: 0,
+            holds: 0,
+            events: Vec::new(),
+        }
+    }
+
+    /// Replaces the transition table (e.g. when a model brings another attribute list).
+    pub fn set_table(&mut self, table: TransitionTable) {
+        self.table = table;
+    }
+
+    /// The profile numbers in use.
+    pub fn limits(&self) -> &Limits {
+        &self.lim
+    }
+
+    /// Starts an episode: forgets the plan, the fault and the counters.
+    pub fn start_episode(&mut self, episode: u32, eye_in_hand: Intrinsics) {
+        self.episode = episode;
+        self.intrinsics = eye_in_hand;
+        self.plan = None;
+        self.index = 0;
+        self.active = None;
+        self.last_gripper = self.lim.gripper.open;
+        self.asked_depth = false;
+        self.faulted = false;
+        self.watchdog.disarm();
+        self.steps = 0;
+        self.reached = 0;
+        self.aborts = 0;
+        self.holds = 0;
+        self.events.clear();
+    }
+
+    /// Sets the plan to execute (raised before grasps, clamped) and reports it.
+    pub fn set_plan(&mut self, plan: &Plan) -> Result<PlanReport, PlanError> {
+        let prepared = prepare_plan(
+            plan,
+            &self.table,
+            self.lim.grasp.approach_raise,
+            &self.lim.workspace,
+        )?;
+        let report = PlanReport {
+            plan: prepared.plan.clone(),
+            clamped: prepared.clamped,
+        };
+        self.active = Some(Active::start(
+            prepared.transitions[0],
+            prepared.plan.waypoints[0].position,
+        ));
+        self.index = 0;
+        self.plan = Some(prepared);
+        Ok(report)
+    }
+
+    /// The plan being executed.
+    pub fn plan(&self) -> Option<&PreparedPlan> {
+        self.plan.as_ref()
+    }
+
+    /// Enters the error state: every state is answered with a hold until the next
+    /// episode.
+    pub fn fault(&mut self) {
+        self.faulted = true;
+    }
+
+    /// True after [`Self::fault`] in this episode.
+    pub fn is_faulted(&self) -> bool {
+        self.faulted
+    }
+
+    /// True when the watchdog has run out at `now_ms` (for a caller's log line; the
+    /// next state is answered with a hold).
+    pub fn watchdog_expired(&self, now_ms: u64) -> bool {
+        self.watchdog.expired(now_ms)
+    }
+
+    /// What the last step noticed.
+    pub fn events(&self) -> &[ExecutorEvent] {
+        &self.events
+    }
+
+    /// The episode's summary so far.
+    pub fn summary(&self, success: bool) -> EpisodeSummary {
+        EpisodeSummary {
+            episode: self.episode,
+            steps: self.steps,
+            success,
+            waypoints_reached: self.reached,
+            aborts: self.aborts,
+            holds: self.holds,
+        }
+    }
+
+    /// One control step at time `now_ms` (any monotonic clock, milliseconds).
+    pub fn step(&mut self, s: &State, now_ms: u64) -> Command {
+        self.events.clear();
+        self.steps = self.steps.saturating_add(1);
+        let late = self.watchdog.feed(now_ms);
+        if self.faulted {
+            return self.hold(HoldReason::Error, false);
+        }
+        if !finite3(s.tcp) || !s.gripper.is_finite() {
+            self.event(ExecutorEvent::BadInput("state has NaN or Inf"));
+            return self.hold(HoldReason::BadInput, self.asked_depth);
+        }
+        if late {
+            self.event(ExecutorEvent::Watchdog);
+            return self.hold(HoldReason::Watchdog, self.asked_depth);
+        }
+        if self.plan.is_none() {
+            return self.hold(HoldReason::NoPlan, false);
+        }
+        if s.step >= self.lim.safety.max_episode_steps {
+            self.event(ExecutorEvent::StepLimit);
+            return self.hold(HoldReason::PrimitiveTimeout, false);
+        }
+        let mut fix = None;
+        if self.active.as_ref().is_some_and(|a| a.wants_depth()) {
+            match self.localise(s) {
+                Ok(f) => fix = f,
+                Err(why) => {
+                    self.event(ExecutorEvent::BadInput(why));
+                    if let Some(a) = self.active.as_mut() {
+                        a.count_hold();
+                    }
+                    return self.hold(HoldReason::BadInput, true);
+                }
+            }
+        }
+        self.run(s.tcp, s.gripper, fix)
+    }
+
+    /// Localises when depth came. `Ok(None)`: no depth and none was asked for.
+    fn localise(
+        &mut self,
+        s: &State,
+    ) -> Result<Option<Result<ObjectFix, LocaliseError>>, &'static str> {
+        let Some(obs) = s.depth.as_ref() else {
+            return if self.asked_depth {
+                Err("depth image asked for but missing")
+            } else {
+                Ok(None)
+            };
+        };
+        // Objects must stand clear of the fingertips: the fingers are in view.
+        let ceiling = s.tcp[2] - self.lim.depth.min_object_height;
+        match self
+            .localiser
+            .locate(obs, &self.intrinsics, &self.lim.depth, ceiling)
+        {
+            Ok(f) => {
+                self.event(ExecutorEvent::Located(f));
+                Ok(Some(Ok(f)))
+            }
+            Err(LocaliseError::NoObject) => {
+                self.event(ExecutorEvent::NoObject);
+                Ok(Some(Err(LocaliseError::NoObject)))
+            }
+            Err(LocaliseError::BadImage(_)) => Err("depth image malformed or too large"),
+            Err(LocaliseError::IntrinsicsMismatch) => {
+                Err("depth image size differs from the eye-in-hand intrinsics")
+            }
+            Err(LocaliseError::BadCamera) => Err("eye-in-hand intrinsics or pose invalid"),
+        }
+    }
+
+    /// Steps the active primitive, moving through reached waypoints in the same step.
+    fn run(
+        &mut self,
+        tcp: Vec3,
+        gripper: f32,
+        mut fix: Option<Result<ObjectFix, LocaliseError>>,
+    ) -> Command {
+        loop {
+            let Some(active) = self.active.as_mut() else {
+                self.asked_depth = false;
+                return self.command(
+                    hold(self.last_gripper),
+                    Primitive::Hold,
+                    Status::PlanComplete,
+                );
+            };
+            let primitive = active.primitive();
+            match active.step(tcp, gripper, fix.take(), &self.lim) {
+                Outcome::Act { action, want_depth } => {
+                    let (action, ok) =
+                        sanitise(action, self.lim.action.max_component, self.last_gripper);
+                    if !ok {
+                        self.event(ExecutorEvent::BadInput("primitive produced NaN"));
+                        return self.hold(HoldReason::BadInput, self.asked_depth);
+                    }
+                    self.last_gripper = action.gripper;
+                    self.asked_depth = want_depth;
+                    let mut c = self.command(action, primitive, Status::Running);
+                    c.want_depth = want_depth;
+                    return c;
+                }
+                Outcome::Done { held } => {
+                    let i = self.index as u8;
+                    self.reached = self.reached.saturating_add(1);
+                    self.event(ExecutorEvent::Reached(i));
+                    if held == Some(false) {
+                        self.event(ExecutorEvent::GraspMissed(i));
+                    }
+                    self.advance();
+                }
+                Outcome::Aborted => {
+                    self.aborts = self.aborts.saturating_add(1);
+                    self.event(ExecutorEvent::Aborted(self.index as u8, primitive));
+                    self.advance();
+                    // Hold this step (the safe action), asking for depth if the next
+                    // primitive will want it.
+                    let next_depth = self.active.as_ref().is_some_and(|a| a.wants_depth());
+                    return self.hold(HoldReason::PrimitiveTimeout, next_depth);
+                }
+            }
+        }
+    }
+
+    /// Moves on to the next waypoint, or to plan complete.
+    fn advance(&mut self) {
+        self.index += 1;
+        self.active = self.plan.as_ref().and_then(|p| {
+            let t = *p.transitions.get(self.index)?;
+            Some(Active::start(t, p.plan.waypoints[self.index].position))
+        });
+    }
+
+    fn hold(&mut self, reason: HoldReason, want_depth: bool) -> Command {
+        self.holds = self.holds.saturating_add(1);
+        self.asked_depth = want_depth;
+        let mut c = self.command(
+            hold(self.last_gripper),
+            Primitive::Hold,
+            Status::Holding(reason),
+        );
+        c.want_depth = want_depth;
+        c
+    }
+
+    fn command(
+        &self,
+        action: awda_schema::Action,
+        primitive: Primitive,
+        status: Status,
+    ) -> Command {
+        Command {
+            action,
+            primitive,
+            waypoint: self.index.min(255) as u8,
+            want_depth: false,
+            status,
+        }
+    }
+
+    fn event(&mut self, e: ExecutorEvent) {
+        // Dropping an event past the capacity loses a log line, never a command.
+        let _ = self.events.push(e);
+    }
+}

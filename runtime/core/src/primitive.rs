@@ -1,0 +1,181 @@
+//! The running primitive: one enum over the state machines, one step function.
+
+use crate::grasp::{Grasp, GraspConfig, GraspStep};
+use crate::localise::{LocaliseError, ObjectFix};
+use crate::motion::{MoveStep, MoveTo};
+use crate::release::{ReleaseStep, ReleaseThenMove};
+use crate::table::Transition;
+use awda_schema::profile::{
+    ActionScale, DepthLimits, GraspGains, GripperProfile, MoveGains, SafetyLimits, Workspace,
+};
+use awda_schema::{Action, Primitive, RobotProfile, Vec3};
+
+/// The profile numbers the core uses (all `Copy`, taken once at start-up).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Action scaling.
+    pub action: ActionScale,
+    /// Gripper values.
+    pub gripper: GripperProfile,
+    /// Workspace box.
+    pub workspace: Workspace,
+    /// Move law.
+    pub motion: MoveGains,
+    /// Grasp numbers.
+    pub grasp: GraspGains,
+    /// Depth localisation limits.
+    pub depth: DepthLimits,
+    /// Watchdog and episode limits.
+    pub safety: SafetyLimits,
+}
+
+impl Limits {
+    /// The numbers of a profile.
+    pub fn from_profile(p: &RobotProfile) -> Self {
+        Self {
+            action: p.action,
+            gripper: p.gripper,
+            workspace: p.workspace,
+            motion: p.motion,
+            grasp: p.grasp,
+            depth: p.depth,
+            safety: p.safety,
+        }
+    }
+
+    /// What a grasp needs.
+    pub fn grasp_config(&self) -> GraspConfig {
+        GraspConfig {
+            grasp: self.grasp,
+            motion: self.motion,
+            scale: self.action,
+            gripper: self.gripper,
+            workspace: self.workspace,
+        }
+    }
+
+    /// The gripper command for closed (true) or open.
+    pub fn gripper_command(&self, close: bool) -> f32 {
+        if close {
+            self.gripper.close
+        } else {
+            self.gripper.open
+        }
+    }
+}
+
+/// A primitive in progress.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Active {
+    /// Straight-line move; `close` keeps the gripper closed (carry).
+    Move {
+        /// The move.
+        mv: MoveTo,
+        /// Gripper closed while moving.
+        close: bool,
+    },
+    /// Grasp.
+    Grasp(Grasp),
+    /// Release then move.
+    Release(ReleaseThenMove),
+}
+
+/// What one primitive step produced.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Outcome {
+    /// Apply this action.
+    Act {
+        /// The action.
+        action: Action,
+        /// Send depth with the next state.
+        want_depth: bool,
+    },
+    /// The waypoint is reached; for a grasp, whether it holds something.
+    Done {
+        /// `Some(held)` after a grasp.
+        held: Option<bool>,
+    },
+    /// Ran out of steps.
+    Aborted,
+}
+
+impl Active {
+    /// Starts the primitive of `t` towards `target`.
+    pub fn start(t: Transition, target: Vec3) -> Self {
+        match t {
+            Transition::Move => Active::Move {
+                mv: MoveTo::new(target),
+                close: false,
+            },
+            Transition::Carry => Active::Move {
+                mv: MoveTo::new(target),
+                close: true,
+            },
+            Transition::Grasp => Active::Grasp(Grasp::new(target)),
+            Transition::ReleaseThenMove => Active::Release(ReleaseThenMove::new(target)),
+        }
+    }
+
+    /// The primitive as reported on the wire.
+    pub fn primitive(&self) -> Primitive {
+        match self {
+            Active::Move { close: false, .. } => Primitive::Move,
+            Active::Move { close: true, .. } => Primitive::Carry,
+            Active::Grasp(_) => Primitive::Grasp,
+            Active::Release(_) => Primitive::Release,
+        }
+    }
+
+    /// True when this step's input should carry depth.
+    pub fn wants_depth(&self) -> bool {
+        matches!(self, Active::Grasp(g) if g.wants_depth())
+    }
+
+    /// Counts a held step against the primitive's step limit.
+    pub fn count_hold(&mut self) {
+        if let Active::Grasp(g) = self {
+            g.count_hold();
+        }
+    }
+
+    /// One control step.
+    pub fn step(
+        &mut self,
+        tcp: Vec3,
+        gripper: f32,
+        fix: Option<Result<ObjectFix, LocaliseError>>,
+        lim: &Limits,
+    ) -> Outcome {
+        let act = |delta: Vec3, close: bool, want_depth: bool| Outcome::Act {
+            action: Action {
+                delta,
+                gripper: lim.gripper_command(close),
+            },
+            want_depth,
+        };
+        match self {
+            Active::Move { mv, close } => match mv.step(tcp, &lim.motion, &lim.action) {
+                MoveStep::Delta(d) => act(d, *close, false),
+                MoveStep::Reached => Outcome::Done { held: None },
+                MoveStep::TimedOut => Outcome::Aborted,
+            },
+            Active::Grasp(g) => match g.step(tcp, gripper, fix, &lim.grasp_config()) {
+                GraspStep::Act {
+                    delta,
+                    close,
+                    want_depth,
+                } => act(delta, close, want_depth),
+                GraspStep::Done { held } => Outcome::Done { held: Some(held) },
+                GraspStep::Aborted => Outcome::Aborted,
+            },
+            Active::Release(r) => {
+                match r.step(tcp, lim.gripper.settle_steps, &lim.motion, &lim.action) {
+                    ReleaseStep::Opening => act([0.0; 3], false, false),
+                    ReleaseStep::Moving(MoveStep::Delta(d)) => act(d, false, false),
+                    ReleaseStep::Moving(MoveStep::Reached) => Outcome::Done { held: None },
+                    ReleaseStep::Moving(MoveStep::TimedOut) => Outcome::Aborted,
+                }
+            }
+        }
+    }
+}
