@@ -1,0 +1,1 @@
+//! AWDA model loading and inference with tract (work in progress).
