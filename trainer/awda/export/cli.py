@@ -1,0 +1,32 @@
+"""`awda export`: a run's checkpoint to ONNX + manifest, checked against PyTorch."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """Export and print where the model is."""
+    from awda.export.onnx_export import ExportCheckError
+    from awda.export.run import export_run
+
+    try:
+        report = export_run(args.run, args.out, args.checkpoint)
+    except ExportCheckError as e:
+        print(f"export check FAILED: {e}")
+        return 1
+    print(
+        f"exported {report['checkpoint']} -> {report['path']} "
+        f"(max |onnxruntime - torch| {report['max_abs_error']:.2g} on "
+        f"{report['checked_inputs']} inputs, {report['real_inputs']} real)"
+    )
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add `awda export`."""
+    p = subparsers.add_parser("export", help="export a trained run to ONNX with its manifest")
+    p.add_argument("--run", required=True, help="run folder (holds config.yaml, checkpoints/)")
+    p.add_argument("--checkpoint", default=None, help="a checkpoint file (default: the newest)")
+    p.add_argument("--out", default=None, help="model path (default <run>/export/<id>.onnx)")
+    p.set_defaults(func=cmd_export)

@@ -1,0 +1,64 @@
+"""Export a training run's checkpoint: model, manifest and the self-check on real inputs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from awda.export.manifest import build_manifest
+from awda.export.onnx_export import export_onnx
+from awda.model.net import WaypointNet
+from awda.train.checkpoint import list_checkpoints
+from awda.train.config import load_config
+
+
+def _real_inputs(cfg: Any, count: int) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+    """(demo, obs) pairs from validation data (no augmentation) and the data's camera."""
+    from awda.data.storage import TrajectoryStore
+    from awda.train.samples import FixedPairs
+
+    store = TrajectoryStore(cfg.data.root)
+    pairs = FixedPairs(store, cfg, "val", count)
+    if not len(pairs):
+        pairs = FixedPairs(store, cfg, "train", count)
+    inputs, camera = [], None
+    for i in range(len(pairs)):
+        s = pairs[i]
+        inputs.append((s["demo"].numpy()[None], s["obs"].numpy()[None]))
+        camera = s["camera"].numpy() if camera is None else camera
+    if camera is None:
+        raise ValueError(f"{cfg.data.root}: no data to take real inputs and the camera from")
+    return inputs, camera
+
+
+def export_run(
+    run_dir: str | Path, out: str | Path | None = None, checkpoint: str | Path | None = None
+) -> dict[str, Any]:
+    """Export head 0 of the run's newest (or the given) checkpoint; returns the report."""
+    run_dir = Path(run_dir)
+    cfg = load_config(str(run_dir / "config.yaml")).resolved()
+    ckpts = [Path(checkpoint)] if checkpoint else list_checkpoints(run_dir / "checkpoints")
+    if not ckpts:
+        raise FileNotFoundError(f"{run_dir}: no checkpoint to export")
+    state = torch.load(ckpts[-1], map_location="cpu", weights_only=False)
+    net = WaypointNet(cfg.model)
+    net.load_state_dict(state["model"])
+    net.eval()
+    real, camera = _real_inputs(cfg, 2)
+    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}"
+    manifest = build_manifest(
+        cfg.model,
+        model_id=model_id,
+        preset=cfg.preset,
+        camera=camera.tolist(),
+        config_hash=state["config_hash"],
+        attributes=["object_in_gripper"][: cfg.model.attributes],
+        data=state.get("data", {}),
+    )
+    out = Path(out) if out else run_dir / "export" / f"{model_id}.onnx"
+    report = export_onnx(net, out, manifest, real)
+    report["checkpoint"] = str(ckpts[-1])
+    return report

@@ -1,0 +1,121 @@
+"""`awda train`: data if missing, then training (DDP under torchrun), then export.
+
+`make train` runs `awda train --preset cpu`; CI runs the `quick` preset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+
+def _has_training_data(root: Path) -> bool:
+    return root.is_dir() and any(root.glob("train/expert/*/*.npz"))
+
+
+def _ensure_data(cfg, args: argparse.Namespace) -> None:  # noqa: ANN001
+    """Write synthetic data or generate Meta-World data when the root has none."""
+    root = Path(cfg.data.root)
+    if _has_training_data(root):
+        return
+    if args.synthetic:
+        from awda.train.synthetic import write_dataset
+
+        write_dataset(root, size=cfg.model.image_size)
+        return
+    if args.no_generate or not cfg.data.generate_preset:
+        raise SystemExit(f"no training data at {root} (and generation is off)")
+    if int(os.environ.get("WORLD_SIZE", "1")) > 1:
+        raise SystemExit(f"no training data at {root}: generate it before torchrun")
+    from awda.cli import main as awda_main
+
+    print(f"no data at {root}: generating the {cfg.data.generate_preset!r} data set")
+    status = awda_main(
+        [
+            "data",
+            "metaworld",
+            "--preset",
+            cfg.data.generate_preset,
+            "--split",
+            "all",
+            "--out",
+            str(root),
+            "--workers",
+            str(args.workers),
+        ]
+    )
+    if status not in (0, None) and not _has_training_data(root):
+        raise SystemExit(f"data generation failed (status {status})")
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    """Resolve the config, make sure data exists, train, export."""
+    from awda.train.config import load_config
+
+    overrides = list(args.set or [])
+    for key, val in (("data.root", args.data), ("steps", args.steps), ("ablation", args.ablation)):
+        if val is not None:
+            overrides.append(f"{key}={val}")
+    cfg = load_config(args.preset, overrides).resolved()
+    run_dir = Path(
+        args.run_dir
+        or f"runs/{cfg.preset}" + ("" if cfg.ablation == "full" else f"-{cfg.ablation}")
+    )
+    _ensure_data(cfg, args)
+
+    from awda.train.loop import train
+
+    metrics = train(cfg, run_dir)
+    if int(os.environ.get("RANK", "0")) != 0:
+        return 0
+    for split in ("val", "eval"):
+        if split in metrics:
+            m = metrics[split]
+            note = " (monitoring only)" if split == "eval" else ""
+            print(
+                f"{split}{note}: soft-DTW {m['soft_dtw']:.3f}, "
+                f"interaction point within 10 cm {m['within_10cm']:.2f}"
+            )
+    if args.no_export:
+        return 0
+    from awda.export.run import export_run
+
+    report = export_run(run_dir, args.export_to)
+    print(
+        f"model: {report['path']}\nmanifest: {report['path']}.manifest.json\n"
+        f"export check: max |onnxruntime - torch| {report['max_abs_error']:.2g}"
+    )
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add `awda train`."""
+    p = subparsers.add_parser("train", help="train the waypoint model (data, train, export)")
+    p.add_argument("--preset", default="cpu", help="quick, cpu, paper, or a YAML file")
+    p.add_argument(
+        "--run-dir",
+        default=None,
+        help="run folder (default runs/<preset>); an existing one is resumed",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a setting, e.g. --set loss.attr_weight=0.05 (repeatable)",
+    )
+    p.add_argument("--data", default=None, help="data root (overrides data.root)")
+    p.add_argument("--steps", type=int, default=None)
+    p.add_argument(
+        "--ablation", default=None, help="full, no_adm, no_ts, single_head, only_waypoints"
+    )
+    p.add_argument("--workers", type=int, default=2, help="data-generation worker processes")
+    p.add_argument("--no-generate", action="store_true", help="fail instead of generating data")
+    p.add_argument(
+        "--synthetic",
+        action="store_true",
+        help="use a tiny synthetic data set (tests; never for real models)",
+    )
+    p.add_argument("--no-export", action="store_true")
+    p.add_argument("--export-to", default=None, help="model path (default <run>/export/)")
+    p.set_defaults(func=cmd_train)
