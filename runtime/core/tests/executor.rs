@@ -1,0 +1,263 @@
+//! The executor on plans with and without grasps, and its safety rules.
+
+mod common;
+
+use awda_core::{plan_from_output, CameraModel, ExecutorEvent};
+use awda_schema::message::{Command, State};
+use awda_schema::{AttributeMask, CameraMatrix, HoldReason, Plan, Primitive, Status, Waypoint};
+use common::{executor, profile, Block, SimRobot};
+
+fn plan(points: &[([f32; 3], u8)]) -> Plan {
+    let mut p = Plan::default();
+    for &(position, a) in points {
+        p.waypoints
+            .push(Waypoint {
+                position,
+                attributes: AttributeMask(a),
+            })
+            .unwrap();
+    }
+    p
+}
+
+/// Runs an episode to plan completion (or `max` steps); returns every command.
+fn run(exec: &mut awda_core::Executor, robot: &mut SimRobot, max: usize) -> Vec<Command> {
+    let mut out = Vec::new();
+    let mut want = false;
+    for t in 0..max {
+        let s = robot.state(want);
+        let c = exec.step(&s, t as u64 * 12);
+        robot.apply(&c);
+        want = c.want_depth;
+        let done = c.status == Status::PlanComplete;
+        out.push(c);
+        if done {
+            break;
+        }
+    }
+    out
+}
+
+fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f32>().sqrt()
+}
+
+#[test]
+fn plan_without_grasps_visits_every_waypoint() {
+    let mut exec = executor();
+    exec.start_episode(1, profile().eye_in_hand.intrinsics);
+    let p = plan(&[
+        ([0.1, 0.6, 0.2], 0),
+        ([-0.1, 0.7, 0.15], 0),
+        ([0.0, 0.8, 0.25], 0),
+    ]);
+    let report = exec.set_plan(&p).unwrap();
+    assert_eq!(report.clamped, 0);
+    assert_eq!(report.plan, p, "no grasp: nothing raised");
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![]);
+    let cmds = run(&mut exec, &mut robot, 500);
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+    assert!(cmds
+        .iter()
+        .all(|c| !c.want_depth && c.action.gripper == -1.0));
+    assert!(cmds
+        .iter()
+        .all(|c| c.action.delta.iter().all(|x| x.abs() <= 1.0)));
+    assert!(dist(robot.tcp, [0.0, 0.8, 0.25]) <= 0.01);
+    let s = exec.summary(true);
+    assert_eq!((s.waypoints_reached, s.aborts, s.holds), (3, 0, 0), "{s:?}");
+}
+
+#[test]
+fn pick_and_place_moves_the_block() {
+    let mut exec = executor();
+    exec.start_episode(2, profile().eye_in_hand.intrinsics);
+    // the model's grasp point is 2 cm off the real block: localisation corrects it
+    let block = Block {
+        centre: [0.02, 0.71],
+        half: [0.02, 0.02],
+        top: 0.04,
+    };
+    let goal = [0.15, 0.8, 0.15];
+    let p = plan(&[
+        ([0.0, 0.7, 0.05], 0),
+        ([0.0, 0.7, 0.02], 1),
+        (goal, 1),
+        ([0.15, 0.8, 0.25], 0),
+    ]);
+    let report = exec.set_plan(&p).unwrap();
+    // the waypoint before the grasp is raised by the approach height
+    let raised = report.plan.waypoints[0].position[2];
+    assert!((raised - (0.05 + profile().grasp.approach_raise)).abs() < 1e-6);
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![block]);
+    let cmds = run(&mut exec, &mut robot, 500);
+    assert_eq!(
+        cmds.last().unwrap().status,
+        Status::PlanComplete,
+        "{:?}",
+        exec.summary(false)
+    );
+    let prims: Vec<Primitive> = cmds.iter().map(|c| c.primitive).collect();
+    for p in [
+        Primitive::Move,
+        Primitive::Grasp,
+        Primitive::Carry,
+        Primitive::Release,
+    ] {
+        assert!(prims.contains(&p), "{p:?} never ran");
+    }
+    // depth is asked for only while the grasp centres
+    assert!(cmds
+        .iter()
+        .filter(|c| c.want_depth)
+        .all(|c| c.primitive == Primitive::Grasp));
+    assert!(cmds.iter().any(|c| c.want_depth));
+    let b = robot.blocks[0].centre;
+    assert!(
+        (b[0] - goal[0]).abs() < 0.015 && (b[1] - goal[1]).abs() < 0.015,
+        "block at {b:?}"
+    );
+    assert!(robot.held.is_none(), "released");
+    let s = exec.summary(true);
+    assert_eq!((s.waypoints_reached, s.aborts), (4, 0), "{s:?}");
+}
+
+#[test]
+fn waypoints_outside_the_workspace_are_clamped_and_reported() {
+    let mut exec = executor();
+    exec.start_episode(3, profile().eye_in_hand.intrinsics);
+    let p = plan(&[([0.0, 0.7, 0.2], 0), ([2.0, 0.7, -1.0], 0)]);
+    let r = exec.set_plan(&p).unwrap();
+    assert_eq!(r.clamped, 0b10);
+    assert_eq!(r.plan.waypoints[1].position, [0.5, 0.7, 0.0]);
+    let mut bad = p.clone();
+    bad.waypoints[0].position[1] = f32::NAN;
+    assert!(exec.set_plan(&bad).is_err());
+    assert!(exec.set_plan(&Plan::default()).is_err());
+}
+
+fn state(step: u32, tcp: [f32; 3]) -> State<'static> {
+    State {
+        step,
+        tcp,
+        gripper: 1.0,
+        depth: None,
+    }
+}
+
+fn is_hold(c: &Command, reason: HoldReason) -> bool {
+    c.status == Status::Holding(reason)
+        && c.action.delta == [0.0; 3]
+        && c.primitive == Primitive::Hold
+}
+
+#[test]
+fn bad_input_gets_a_safe_hold_with_the_gripper_unchanged() {
+    let mut exec = executor();
+    exec.start_episode(4, profile().eye_in_hand.intrinsics);
+    assert!(is_hold(
+        &exec.step(&state(0, [0.0, 0.7, 0.2]), 0),
+        HoldReason::NoPlan
+    ));
+    exec.set_plan(&plan(&[([0.0, 0.7, 0.02], 1), ([0.1, 0.7, 0.2], 1)]))
+        .unwrap();
+    let c = exec.step(&state(1, [0.0, 0.7, 0.2]), 10);
+    assert_eq!(c.primitive, Primitive::Grasp);
+    assert!(c.want_depth);
+    let gripper = c.action.gripper;
+    // depth was asked for and did not come
+    let c = exec.step(&state(2, [0.0, 0.7, 0.2]), 20);
+    assert!(is_hold(&c, HoldReason::BadInput) && c.want_depth && c.action.gripper == gripper);
+    assert!(exec
+        .events()
+        .iter()
+        .any(|e| matches!(e, ExecutorEvent::BadInput(_))));
+    // NaN in the state
+    let c = exec.step(&state(3, [f32::NAN, 0.7, 0.2]), 30);
+    assert!(is_hold(&c, HoldReason::BadInput) && c.action.gripper == gripper);
+    // a late state trips the watchdog
+    let late = profile().safety.watchdog_ms as u64 + 31;
+    assert!(exec.watchdog_expired(late));
+    assert!(is_hold(
+        &exec.step(&state(4, [0.0, 0.7, 0.2]), late),
+        HoldReason::Watchdog
+    ));
+    // past the episode's step limit
+    let limit = profile().safety.max_episode_steps;
+    let c = exec.step(&state(limit, [0.0, 0.7, 0.2]), late + 10);
+    assert!(c.status != Status::Running);
+}
+
+#[test]
+fn after_an_error_holds_until_the_next_episode() {
+    let mut exec = executor();
+    exec.start_episode(5, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.2, 0.7, 0.2], 0)])).unwrap();
+    assert_eq!(
+        exec.step(&state(0, [0.0, 0.7, 0.2]), 0).status,
+        Status::Running
+    );
+    exec.fault();
+    for i in 1..5 {
+        assert!(is_hold(
+            &exec.step(&state(i, [0.0, 0.7, 0.2]), i as u64),
+            HoldReason::Error
+        ));
+    }
+    exec.start_episode(6, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.2, 0.7, 0.2], 0)])).unwrap();
+    assert_eq!(
+        exec.step(&state(0, [0.0, 0.7, 0.2]), 100).status,
+        Status::Running
+    );
+}
+
+#[test]
+fn a_stuck_move_is_aborted_and_the_plan_continues() {
+    let mut exec = executor();
+    exec.start_episode(7, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.3, 0.7, 0.2], 0), ([0.0, 0.7, 0.2], 0)]))
+        .unwrap();
+    let stuck = [0.0, 0.7, 0.3];
+    let max = profile().motion.max_steps as u32;
+    for i in 0..max {
+        assert_eq!(
+            exec.step(&state(i, stuck), i as u64).primitive,
+            Primitive::Move
+        );
+    }
+    let c = exec.step(&state(max, stuck), max as u64);
+    assert!(is_hold(&c, HoldReason::PrimitiveTimeout), "{c:?}");
+    assert_eq!(c.waypoint, 1);
+    assert_eq!(exec.summary(false).aborts, 1);
+    // the next waypoint runs
+    assert_eq!(
+        exec.step(&state(max + 1, stuck), max as u64 + 1).status,
+        Status::Running
+    );
+}
+
+#[test]
+fn model_output_becomes_a_plan() {
+    // camera 1 m above the table looking down: u = x / w, v = y / w, w = 1 - z
+    let m = CameraMatrix([
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+        [0.0, 0.0, -1.0, 1.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ]);
+    let cam = CameraModel::new(&m).unwrap();
+    let raw = [0.1, 0.8, 0.9, 0.05, /* */ 0.0, 0.7, 0.98, 0.2];
+    let p = plan_from_output(&raw, 1, 0.1, &cam).unwrap();
+    assert_eq!(p.waypoints.len(), 2);
+    let w0 = p.waypoints[0];
+    assert!((w0.position[0] - 0.09).abs() < 1e-6 && (w0.position[1] - 0.72).abs() < 1e-6);
+    assert!((w0.position[2] - 0.1).abs() < 1e-6);
+    assert_eq!(
+        (w0.attributes, p.waypoints[1].attributes),
+        (AttributeMask(0), AttributeMask(1))
+    );
+    assert!(plan_from_output(&raw[..7], 1, 0.1, &cam).is_err());
+    assert!(plan_from_output(&[0.0, 0.0, -1.0, 0.0], 1, 0.1, &cam).is_err());
+    assert!(plan_from_output(&[f32::NAN, 0.0, 1.0, 0.0], 1, 0.1, &cam).is_err());
+}

@@ -1,0 +1,117 @@
+//! A counting global allocator proves that a control step allocates nothing after
+//! start-up, with and without grasp localisation.
+
+mod common;
+
+use awda_schema::message::State;
+use awda_schema::{AttributeMask, Plan, Primitive, Waypoint};
+use common::{camera_pose, executor, observation, profile, render, Block};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations_during(f: impl FnOnce()) -> usize {
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    f();
+    ALLOCATIONS.load(Ordering::SeqCst) - before
+}
+
+// One test function: the counter is global and the test harness runs tests in threads.
+#[test]
+fn control_steps_allocate_nothing() {
+    let k = profile().eye_in_hand.intrinsics;
+    let mut exec = Box::new(executor());
+    exec.start_episode(1, k);
+    let mut plan = Plan::default();
+    for (position, a) in [([0.3, 0.7, 0.2], 0u8), ([0.0, 0.7, 0.02], 1)] {
+        plan.waypoints
+            .push(Waypoint {
+                position,
+                attributes: AttributeMask(a),
+            })
+            .unwrap();
+    }
+    exec.set_plan(&plan).unwrap();
+
+    // without localisation: a free-space move
+    let s = State {
+        step: 0,
+        tcp: [0.0, 0.7, 0.2],
+        gripper: 1.0,
+        depth: None,
+    };
+    let mut cmd = None;
+    let n = allocations_during(|| {
+        for i in 0..50 {
+            cmd = Some(exec.step(
+                &State {
+                    step: i,
+                    ..s.clone()
+                },
+                i as u64,
+            ));
+        }
+    });
+    assert_eq!(cmd.unwrap().primitive, Primitive::Move);
+    assert_eq!(n, 0, "move steps allocated");
+
+    // with localisation: the grasp centring on a 112 x 112 depth image
+    let tcp = [0.0, 0.7, 0.17];
+    let pose = camera_pose(tcp);
+    let block = Block {
+        centre: [pose.position[0], pose.position[1]],
+        half: [0.02, 0.02],
+        top: 0.04,
+    };
+    let data = render(&k, &pose, &[block], Some(0.0));
+    exec.start_episode(2, k);
+    let mut grasp = Plan::default();
+    grasp
+        .waypoints
+        .push(Waypoint {
+            position: [0.04, 0.71, 0.02],
+            attributes: AttributeMask(1),
+        })
+        .unwrap();
+    exec.set_plan(&grasp).unwrap();
+    let mut located = 0;
+    let n = allocations_during(|| {
+        for i in 0..2 {
+            let s = State {
+                step: i,
+                tcp,
+                gripper: 1.0,
+                depth: Some(observation(&k, pose, &data)),
+            };
+            let c = exec.step(&s, i as u64);
+            assert_eq!(c.primitive, Primitive::Grasp);
+            located += exec
+                .events()
+                .iter()
+                .filter(|e| matches!(e, awda_core::ExecutorEvent::Located(_)))
+                .count();
+        }
+    });
+    assert_eq!(located, 2, "localisation ran");
+    assert_eq!(n, 0, "grasp steps with localisation allocated");
+}

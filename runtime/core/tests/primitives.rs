@@ -1,0 +1,238 @@
+//! Each primitive against scripted state sequences.
+
+mod common;
+
+use awda_core::grasp::{Grasp, GraspPhase, GraspStep};
+use awda_core::motion::{move_delta, MoveStep, MoveTo};
+use awda_core::release::{ReleaseStep, ReleaseThenMove};
+use awda_core::{LocaliseError, ObjectFix};
+use common::limits;
+
+fn fix(p: [f32; 3]) -> Option<Result<ObjectFix, LocaliseError>> {
+    Some(Ok(ObjectFix {
+        position: p,
+        pixels: 100,
+        components: 1,
+    }))
+}
+
+#[test]
+fn move_is_a_scaled_straight_line() {
+    let l = limits();
+    // far: the vector is scaled so its largest component is exactly the maximum
+    let a = move_delta([0.0, 0.6, 0.2], [0.2, 0.5, 0.1], l.motion.gain, &l.action);
+    assert_eq!(a[0], 1.0);
+    assert!(
+        (a[1] + 0.5).abs() < 1e-6 && (a[2] + 0.5).abs() < 1e-6,
+        "{a:?}"
+    );
+    // near: plain gain times the error
+    let a = move_delta([0.0, 0.6, 0.2], [0.05, 0.6, 0.17], l.motion.gain, &l.action);
+    assert!(
+        (a[0] - 0.5).abs() < 1e-6 && a[1] == 0.0 && (a[2] + 0.3).abs() < 1e-5,
+        "{a:?}"
+    );
+}
+
+#[test]
+fn move_reaches_within_tolerance() {
+    let l = limits();
+    let target = [0.1, 0.7, 0.2];
+    let mut mv = MoveTo::new(target);
+    let mut tcp = [-0.1, 0.6, 0.1];
+    let mut steps = 0;
+    loop {
+        match mv.step(tcp, &l.motion, &l.action) {
+            MoveStep::Delta(d) => {
+                for i in 0..3 {
+                    tcp[i] += d[i] * l.action.metres_per_unit;
+                }
+                steps += 1;
+            }
+            MoveStep::Reached => break,
+            MoveStep::TimedOut => panic!("timed out at {tcp:?}"),
+        }
+    }
+    let err: f32 = (0..3)
+        .map(|i| (tcp[i] - target[i]).powi(2))
+        .sum::<f32>()
+        .sqrt();
+    assert!(err <= l.motion.tolerance);
+    // 24 cm at ≤ 1 cm per step, then the exponential tail
+    assert!((24..60).contains(&steps), "{steps}");
+}
+
+#[test]
+fn move_times_out_at_the_step_cap() {
+    let l = limits();
+    let mut mv = MoveTo::new([0.3, 0.7, 0.2]);
+    let stuck = [0.0, 0.7, 0.2];
+    for _ in 0..l.motion.max_steps {
+        assert!(matches!(
+            mv.step(stuck, &l.motion, &l.action),
+            MoveStep::Delta(_)
+        ));
+    }
+    assert_eq!(mv.step(stuck, &l.motion, &l.action), MoveStep::TimedOut);
+}
+
+/// Drives a grasp with an ideal robot: the hand goes where it is sent.
+fn run_grasp(
+    object: Option<[f32; 3]>,
+    guess: [f32; 3],
+    hand: [f32; 3],
+) -> (Grasp, Vec<GraspStep>, [f32; 3]) {
+    let l = limits();
+    let cfg = l.grasp_config();
+    let mut g = Grasp::new(guess);
+    let mut tcp = hand;
+    let mut steps = Vec::new();
+    for _ in 0..400 {
+        let f = if g.wants_depth() {
+            Some(
+                object
+                    .map(|p| ObjectFix {
+                        position: p,
+                        pixels: 100,
+                        components: 1,
+                    })
+                    .ok_or(LocaliseError::NoObject),
+            )
+        } else {
+            None
+        };
+        let gripper = if matches!(g.phase, GraspPhase::Close { .. } | GraspPhase::Lift) {
+            0.4
+        } else {
+            1.0
+        };
+        let s = g.step(tcp, gripper, f, &cfg);
+        steps.push(s);
+        match s {
+            GraspStep::Act { delta, .. } => {
+                for i in 0..3 {
+                    tcp[i] += delta[i] * l.action.metres_per_unit;
+                }
+            }
+            _ => break,
+        }
+    }
+    (g, steps, tcp)
+}
+
+#[test]
+fn grasp_hovers_centres_descends_closes_lifts() {
+    let l = limits();
+    let object = [0.03, 0.72, 0.04];
+    let (g, steps, tcp) = run_grasp(Some(object), [0.0, 0.7, 0.02], [0.0, 0.7, 0.17]);
+    assert_eq!(*steps.last().unwrap(), GraspStep::Done { held: true });
+    // hover steps ask for depth with the gripper open; descent does not
+    let first = steps[0];
+    assert!(
+        matches!(
+            first,
+            GraspStep::Act {
+                close: false,
+                want_depth: true,
+                ..
+            }
+        ),
+        "{first:?}"
+    );
+    let closing: Vec<_> = steps
+        .iter()
+        .filter(|s| matches!(s, GraspStep::Act { close: true, delta, .. } if *delta == [0.0; 3]))
+        .collect();
+    assert_eq!(closing.len(), l.gripper.settle_steps as usize);
+    // ends lifted above the descent point, centred on the object
+    let descent_z = object[2] + l.grasp.descend_offset;
+    assert!(
+        (tcp[0] - object[0]).abs() < 0.01 && (tcp[1] - object[1]).abs() < 0.01,
+        "{tcp:?}"
+    );
+    assert!(
+        tcp[2] > descent_z + l.grasp.lift_height - 2.0 * l.motion.tolerance,
+        "{tcp:?}"
+    );
+    assert!(g.held);
+}
+
+#[test]
+fn grasp_without_an_object_descends_blind_to_the_guess() {
+    let guess = [0.0, 0.7, 0.02];
+    let (g, steps, _) = run_grasp(None, guess, [0.0, 0.7, 0.17]);
+    assert!(matches!(steps.last().unwrap(), GraspStep::Done { .. }));
+    assert!(g.object.is_none());
+}
+
+#[test]
+fn grasp_aborts_after_its_step_limit() {
+    let l = limits();
+    let cfg = l.grasp_config();
+    let mut g = Grasp::new([0.0, 0.7, 0.02]);
+    let stuck = [0.2, 0.5, 0.3];
+    for _ in 0..l.grasp.max_steps {
+        assert!(matches!(
+            g.step(stuck, 1.0, fix([0.0, 0.7, 0.04]), &cfg),
+            GraspStep::Act { .. }
+        ));
+    }
+    assert_eq!(
+        g.step(stuck, 1.0, fix([0.0, 0.7, 0.04]), &cfg),
+        GraspStep::Aborted
+    );
+}
+
+#[test]
+fn grasp_that_closes_on_nothing_reports_it() {
+    let l = limits();
+    let cfg = l.grasp_config();
+    let mut g = Grasp::new([0.0, 0.7, 0.04]);
+    // already centred and at the descent point: centring, then close, then lift
+    let mut tcp = [0.0, 0.7, 0.04 + l.grasp.hover_height];
+    let object = fix([0.0, 0.7, 0.04]);
+    let mut last = None;
+    for _ in 0..300 {
+        let s = g.step(
+            tcp,
+            l.gripper.closed_on_nothing,
+            if g.wants_depth() { object } else { None },
+            &cfg,
+        );
+        last = Some(s);
+        if let GraspStep::Act { delta, .. } = s {
+            for i in 0..3 {
+                tcp[i] += delta[i] * l.action.metres_per_unit;
+            }
+        } else {
+            break;
+        }
+    }
+    assert_eq!(last, Some(GraspStep::Done { held: false }));
+}
+
+#[test]
+fn release_opens_in_place_then_moves() {
+    let l = limits();
+    let mut r = ReleaseThenMove::new([0.1, 0.7, 0.2]);
+    let tcp = [0.0, 0.7, 0.1];
+    for _ in 0..l.gripper.settle_steps {
+        assert_eq!(
+            r.step(tcp, l.gripper.settle_steps, &l.motion, &l.action),
+            ReleaseStep::Opening
+        );
+    }
+    assert!(matches!(
+        r.step(tcp, l.gripper.settle_steps, &l.motion, &l.action),
+        ReleaseStep::Moving(MoveStep::Delta(_))
+    ));
+    assert_eq!(
+        r.step(
+            [0.1, 0.7, 0.2],
+            l.gripper.settle_steps,
+            &l.motion,
+            &l.action
+        ),
+        ReleaseStep::Moving(MoveStep::Reached)
+    );
+}
