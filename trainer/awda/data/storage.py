@@ -11,7 +11,6 @@ import hashlib
 import json
 import os
 import tempfile
-import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -139,7 +138,7 @@ def load_trajectory(path: str | Path) -> Trajectory:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             arrays = {name: z[name] for name in ARRAY_SPECS}
-    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as e:
+    except Exception as e:  # zlib, zipfile, json, numpy: any of them means a bad file
         raise CorruptTrajectoryError(f"{path}: unreadable trajectory file ({e})") from e
     if meta.get("format_version") != FORMAT_VERSION:
         raise CorruptTrajectoryError(f"{path}: format version {meta.get('format_version')}")

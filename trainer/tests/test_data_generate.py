@@ -1,0 +1,96 @@
+"""CI-sized end-to-end generation: two tasks, a few trajectories, mining and storage checks."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from awda.data import generate
+from awda.data.cli_testing import data_parser
+from awda.data.config import load_config
+from awda.data.storage import TrajectoryStore
+
+TASKS = ["pick-place-v3", "reach-v3"]
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return dataclasses.replace(load_config(preset="quick"), chunk=2)
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory, cfg) -> Path:
+    out = tmp_path_factory.mktemp("data")
+    jobs = generate.plan_jobs("train", "expert", TASKS, 2, 0, cfg.chunk)
+    jobs += generate.plan_jobs("train", "synth", TASKS, 1, 0, cfg.chunk)
+    results = generate.generate(jobs, out, cfg, workers=2, progress=False)
+    assert all(r.seed is not None for r in results)
+    return out
+
+
+def test_layout_and_contract(root: Path, cfg) -> None:
+    store = TrajectoryStore(root)
+    assert len(store.entries(origin="expert")) == 4 and len(store.entries(origin="synth")) == 2
+    for e in store.entries():
+        t = store.load(e)
+        s = t.num_steps
+        assert t.frames.shape[1:] == (cfg.image_size, cfg.image_size, 3)
+        assert t.frame_steps[0] == 0 and t.frame_steps[-1] == s - 1
+        # bracket sampling: 10 equal brackets of the video each hold >= 3 stored frames
+        brackets = np.array_split(np.arange(t.frames.shape[0]), 10)
+        assert min(len(b) for b in brackets) >= 3 or t.frames.shape[0] == s
+        assert t.tcp.shape == (s, 3) and t.action.shape == (s, 4) and t.attributes.shape == (s, 1)
+        assert np.all(np.abs(t.action) <= 1)
+        np.testing.assert_allclose(t.hand - t.tcp, [[0, 0, 0.045]] * s, atol=0.02)
+        assert t.provenance["packages"]["metaworld"] == "3.1.1"
+        assert t.camera.shape == (4, 4) and t.camera.dtype == np.float64
+        if t.origin == "expert":
+            first = int(np.argmax(t.success))
+            assert t.success.any() and s - 1 == first + cfg.steps_after_success
+        else:
+            assert not t.attributes.any() and np.all(t.action[:, 3] < 0)
+
+
+def test_mining_in_generated_data(root: Path) -> None:
+    store = TrajectoryStore(root)
+    for e in store.entries(origin="expert"):
+        grasped = store.load(e).attributes.any()
+        assert grasped == (e.task == "pick-place-v3"), e
+
+
+def test_ts_goes_through_its_targets(root: Path, cfg) -> None:
+    store = TrajectoryStore(root)
+    for e in store.entries(origin="synth"):
+        t = store.load(e)
+        info = t.provenance["rollout"]
+        targets = np.array(info["targets"])
+        assert 1 <= len(targets) <= 3 and len(info["reached"]) == len(targets)
+        for target, reached in zip(targets, info["reached"], strict=True):
+            d = np.linalg.norm(t.tcp - target, axis=1).min()
+            assert not reached or d <= cfg.synth.tolerance + 1e-6
+
+
+def test_rerun_skips_and_is_deterministic(root: Path, cfg, tmp_path: Path) -> None:
+    jobs = generate.plan_jobs("train", "expert", TASKS, 2, 0, cfg.chunk)
+    again = generate.generate(jobs, root, cfg, workers=1, progress=False)
+    assert all(r.skipped for r in again)
+    # The same slot generated elsewhere (another shard, machine or order) is identical.
+    one = [generate.Job("train", "expert", "pick-place-v3", (1,))]
+    generate.generate(one, tmp_path, cfg, workers=1, progress=False)
+    a = TrajectoryStore(root).entries(task="pick-place-v3", origin="expert")[1]
+    b = TrajectoryStore(tmp_path).entries()[0]
+    ta, tb = TrajectoryStore(root).load(a), TrajectoryStore(tmp_path).load(b)
+    for name, arr in ta.arrays().items():
+        np.testing.assert_array_equal(arr, getattr(tb, name), err_msg=name)
+
+
+def test_cli_check_and_viz(root: Path, tmp_path: Path) -> None:
+    args = data_parser().parse_args(["data", "check", str(root)])
+    assert args.func(args) == 0
+    args = data_parser().parse_args(["viz", "data", str(root), "--out", str(tmp_path / "v")])
+    assert args.func(args) == 0
+    sheets = sorted((tmp_path / "v").glob("*.png"))
+    assert len(sheets) == 4

@@ -1,0 +1,113 @@
+"""Attribute mining on synthetic sequences and on real Meta-World v3 rollouts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from awda.data.mining import MiningParams, mine_object_in_gripper
+
+
+def sequence(n_open: int, closing: int, plateau: float, n_hold: int, n_release: int = 0):
+    """Gripper opening and actions: open, a close command, jaws settle on `plateau`."""
+    s = np.concatenate([
+        np.ones(n_open), np.linspace(1.0, plateau, closing), np.full(n_hold, plateau),
+        np.linspace(plateau, 1.0, n_release) if n_release else np.zeros(0),
+    ])
+    cmd = np.concatenate([-np.ones(n_open), np.ones(closing + n_hold), -np.ones(n_release)])
+    act = np.zeros((s.size, 4))
+    act[:, 3] = cmd
+    return s, act
+
+
+def test_grasp_labelled_from_onset_while_closed() -> None:
+    s, a = sequence(10, 15, 0.40, 30, n_release=10)
+    attr = mine_object_in_gripper(s, a)
+    on = np.flatnonzero(attr)
+    assert on.size > 0
+    # g turns on once the jaws are within d steps of stopping; onset = first hit + 4.
+    assert 10 <= on[0] <= 10 + 15 + 4
+    assert attr[10 + 15 + 5 : 10 + 15 + 30].all()  # held
+    assert not attr[-10:].any()  # released: the command opens, the label goes off
+    assert np.all(np.diff(on) == 1)
+
+
+def test_closing_on_nothing_not_labelled() -> None:
+    s, a = sequence(10, 13, 0.30, 40)
+    assert not mine_object_in_gripper(s, a).any()
+
+
+def test_open_gripper_never_labelled() -> None:
+    s = np.ones(50)
+    a = np.zeros((50, 4))
+    a[:, 3] = -1
+    assert not mine_object_in_gripper(s, a).any()
+
+
+def test_still_closing_is_not_a_grasp() -> None:
+    # Commanded closed, jaws still moving fast the whole time: s_{t+d} - s_t < delta.
+    s = np.linspace(1.0, 0.0, 40)
+    a = np.zeros((40, 4))
+    a[:, 3] = 1
+    a = a[:]
+    assert not mine_object_in_gripper(s[:30], a[:30]).any()
+
+
+def test_threshold_is_a_parameter() -> None:
+    s, a = sequence(10, 13, 0.36, 30)
+    assert mine_object_in_gripper(s, a).any()
+    assert not mine_object_in_gripper(s, a, MiningParams(closed_on_nothing=0.37)).any()
+
+
+def test_short_and_edge_sequences() -> None:
+    assert mine_object_in_gripper(np.ones(2), np.zeros((2, 4))).tolist() == [0, 0]
+    s, a = sequence(0, 1, 0.5, 12)  # closed from the start, near the end of the array
+    out = mine_object_in_gripper(s, a)
+    assert out.dtype == np.uint8 and out.shape == s.shape
+
+
+# --- real rollouts (MuJoCo, one env at a time) ---------------------------------------
+
+
+def _expert(task: str, seed: int):
+    from metaworld.policies import ENV_POLICY_MAP
+
+    from awda.data import rollout
+    from awda.sim.env import Scene
+
+    policy = ENV_POLICY_MAP[task]()
+    with Scene(task, image_size=32, depth_size=0) as scene:
+        rec = rollout.run(scene, seed, lambda obs, _s: policy.get_action(obs), max_steps=150,
+                          stop=lambda r: any(r.success))
+    return rec.arrays()
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_pick_place_expert_grasps(seed: int) -> None:
+    arr = _expert("pick-place-v3", seed)
+    attr = mine_object_in_gripper(arr["gripper"], arr["action"])
+    assert arr["success"][-1]
+    on = np.flatnonzero(attr)
+    assert on.size > 5
+    # The label starts while the hand is low (at the puck), not in the air above it.
+    assert arr["tcp"][on[0], 2] < 0.06
+
+
+def test_button_press_expert_never_grasps() -> None:
+    arr = _expert("button-press-v3", 0)
+    assert arr["success"][-1]
+    assert not mine_object_in_gripper(arr["gripper"], arr["action"]).any()
+
+
+def test_closing_on_nothing_in_sim() -> None:
+    from awda.data import rollout
+    from awda.sim.env import Scene
+
+    def close_in_air(obs: np.ndarray, scene) -> np.ndarray:
+        return np.array([0.0, 0.0, 0.5, 1.0])  # move up, away from everything; close
+
+    with Scene("reach-v3", image_size=32, depth_size=0) as scene:
+        rec = rollout.run(scene, 0, close_in_air, max_steps=40)
+    arr = rec.arrays()
+    assert arr["gripper"][-1] < 0.33  # the jaws met
+    assert not mine_object_in_gripper(arr["gripper"], arr["action"]).any()

@@ -1,0 +1,65 @@
+"""The Scene: seeded variations, the third-person M against rendered pixels, eye-in-hand depth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from awda.sim import camera as cam
+
+
+@pytest.fixture(scope="module")
+def scene():
+    from awda.sim.env import Scene
+
+    s = Scene("pick-place-v3", image_size=112, depth_size=64, seed=0)
+    yield s
+    s.close()
+
+
+def test_variation_seeds_are_deterministic(scene) -> None:
+    a = scene.reset(5)
+    b = scene.reset(6)
+    c = scene.reset(5)
+    np.testing.assert_array_equal(a, c)
+    assert not np.allclose(a[4:7], b[4:7])  # the puck moved
+
+
+def test_camera_matrix_hits_rendered_objects(scene) -> None:
+    for seed in (1, 2, 3):
+        scene.reset(seed)
+        img = scene.rgb()
+        assert img.shape == (112, 112, 3) and img.dtype == np.uint8
+        puck = scene.data.body("obj").xpos.copy()
+        col, row = cam.uv_to_pixel(cam.project(scene.camera_matrix, puck)[:2], 112, 112)
+        r, g, b = img[int(row), int(col)].astype(int)
+        assert r > 60 and r > 2 * g and r > 2 * b, (seed, (r, g, b))  # the red puck
+
+
+def test_hand_and_objects_in_view(scene) -> None:
+    """The framing box (objects, goals, TS targets, hand) projects inside the image."""
+    corners = np.array([[x, y, z] for x in (-0.344, 0.256) for y in (0.35, 0.9)
+                        for z in (0.0, 0.344 + 0.1)])
+    uv = cam.project(scene.camera_matrix, corners)[:, :2]
+    assert np.abs(uv).max() < 1.0
+
+
+def test_eye_in_hand_depth_locates_the_puck(scene) -> None:
+    from awda.data.synth import line_action
+    from awda.sim.env import backproject_depth
+
+    scene.reset(4)
+    puck = scene.data.body("obj").xpos.copy()
+    for _ in range(60):  # hover 12 cm above the puck, as the grasp primitive would
+        scene.env.step(line_action(scene.tcp(), puck + [0, 0, 0.12], 10.0))
+    view = scene.depth()
+    assert view.depth.shape == (64, 64) and view.depth.dtype == np.float32
+    np.testing.assert_allclose(view.rotation.T @ view.rotation, np.eye(3), atol=1e-9)
+    assert view.rotation[2, 2] < -0.9  # z (forward) looks down
+    rows, cols = np.nonzero(view.depth < 1.0)
+    pts = backproject_depth(view, rows, cols)
+    table = np.median(pts[:, 2])
+    obj = pts[(pts[:, 2] > table + 0.01) & (pts[:, 2] < scene.tcp()[2] - 0.01)]
+    assert len(obj) > 10
+    assert np.linalg.norm(obj[:, :2].mean(0) - puck[:2]) < 0.01
+    assert abs(table) < 0.02  # the table top is at z ~ 0
