@@ -1,14 +1,16 @@
-# Minutes on a laptop CPU: CI and smoke tests. Tiny trunk, 4 demo frames at 48 px.
+# Minutes on a laptop CPU: CI and smoke tests. Tiny trunk (6x6 tokens), 4 demo frames at
+# 48 px; a higher lr than the paper's so that a 150-step run visibly learns.
 preset: quick
-steps: 60
+steps: 150
 batch_size: 8
+lr: 2.0e-3
 threads: 1
 log_every: 5
-val_every: 30
-ckpt_every: 30
+val_every: 75
+ckpt_every: 75
 model:
   trunk: conv
-  trunk_channels: [16, 32, 32, 32]
+  trunk_channels: [16, 32, 32]
   trunk_extra: 0
   image_size: 48
   frames: 4

@@ -17,6 +17,8 @@ import yaml
 
 from awda.model.config import ModelConfig
 
+# Settings a resumed run may change (extend it, log more often) without being a new run.
+RUN_LENGTH_KEYS = ("steps", "log_every", "val_every", "ckpt_every", "keep_checkpoints", "threads")
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
 
@@ -103,6 +105,21 @@ class Config:
         """SHA-256 of the canonical JSON of the whole config."""
         return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()
 
+    def resume_key(self) -> str:
+        """Hash of what must match to continue a run: all but length, cadence and threads."""
+        d = self.to_dict()
+        for key in RUN_LENGTH_KEYS:
+            d.pop(key)
+        d["data"].pop("num_workers")
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+
+
+def _coerce(f: dataclasses.Field, val: Any) -> Any:
+    """YAML reads `2e-3` as a string and `1` as an int; float fields take both."""
+    if f.type in ("float", float) and isinstance(val, (int, str)) and not isinstance(val, bool):
+        return float(val)
+    return val
+
 
 def _build(cls: type, values: dict[str, Any], where: str) -> Any:
     fields = {f.name: f for f in dataclasses.fields(cls)}
@@ -120,7 +137,7 @@ def _build(cls: type, values: dict[str, Any], where: str) -> Any:
             if cls is Config
             else None
         )
-        kwargs[key] = _build(sub, val or {}, f"{key}.") if sub else val
+        kwargs[key] = _build(sub, val or {}, f"{key}.") if sub else _coerce(fields[key], val)
     obj = cls(**kwargs)
     for name in ("crop", "translate"):
         if isinstance(getattr(obj, name, None), list):

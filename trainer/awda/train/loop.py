@@ -31,12 +31,19 @@ def _init_depth(model: WaypointNet, data: TrainPairs) -> None:
     model.readout.init_depth(project(xyz, cam)[..., 2].mean().item())
 
 
+def _own_generator(cfg: Config) -> torch.Generator:
+    """Loaders draw their worker seed from this, not from the global RNG, so creating one
+    (validation, resuming) leaves dropout's random stream, and so resuming, exact."""
+    return torch.Generator().manual_seed(cfg.seed)
+
+
 def _loader(ds: torch.utils.data.Dataset, cfg: Config, **kw: Any) -> torch.utils.data.DataLoader:
     workers = cfg.data.num_workers
     return torch.utils.data.DataLoader(
         ds,
         num_workers=workers,
         persistent_workers=workers > 0,
+        generator=_own_generator(cfg),
         prefetch_factor=2 if workers else None,
         **kw,
     )
@@ -51,7 +58,9 @@ def validation_loaders(
     for split in ("val", "eval"):
         ds = FixedPairs(store, cfg, split, cfg.data.val_samples)
         if len(ds):
-            out[split] = torch.utils.data.DataLoader(ds, batch_size=cfg.batch_size)
+            out[split] = torch.utils.data.DataLoader(
+                ds, batch_size=cfg.batch_size, generator=_own_generator(cfg)
+            )
     return out
 
 
@@ -68,7 +77,7 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
     state = load_latest(run_dir / "checkpoints")
     step = 0
     if state is not None:
-        if state["config_hash"] != cfg.hash():
+        if state.get("resume_key") != cfg.resume_key():
             raise ValueError(f"{run_dir} holds a run of another config; use a new --run-dir")
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optim"])
@@ -96,6 +105,9 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
     )
     bar = tqdm(total=cfg.steps, initial=step, disable=not dist.main, unit="step", smoothing=0.05)
     metrics: dict[str, Any] = {}
+    if logger and step == 0:  # the untrained baseline, so every curve has its start
+        for split, loader in val.items():
+            logger.log(split, 0, evaluate(model, loader, cfg.loss, dist.device))
     t_data = t_step = 0.0
     while step < cfg.steps:
         t0 = time.perf_counter()
@@ -149,6 +161,7 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
                     "rng": torch.get_rng_state(),
                     "config": cfg.to_dict(),
                     "config_hash": cfg.hash(),
+                    "resume_key": cfg.resume_key(),
                     "data": data.summary(),
                     "metrics": metrics,
                 },

@@ -1,0 +1,96 @@
+"""Training runs: the quick preset learns; a killed run resumes from its last checkpoint."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from awda.export.run import export_run
+from awda.train.checkpoint import list_checkpoints
+from awda.train.config import load_config
+from awda.train.loop import train
+from awda.train.synthetic import write_dataset
+
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> Path:
+    return write_dataset(tmp_path_factory.mktemp("data"), size=48)
+
+
+def _rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as f:
+        return list(csv.DictReader(f))
+
+
+def test_quick_run_learns_and_exports(data: Path, tmp_path: Path) -> None:
+    cfg = load_config("quick", [f"data.root={data}"]).resolved()
+    train(cfg, tmp_path / "run")
+    val = _rows(tmp_path / "run" / "val.csv")
+    first, last = float(val[0]["soft_dtw"]), float(val[-1]["soft_dtw"])
+    assert val[0]["step"] == "0" and val[-1]["step"] == str(cfg.steps)
+    # The fixed validation set's loss must fall clearly below the untrained model's.
+    assert last < 0.6 * first, (first, last)
+    assert (tmp_path / "run" / "config.yaml").exists() and (tmp_path / "run" / "tb").is_dir()
+    assert {"loss", "data_s", "compute_s", "samples_per_s"} <= set(
+        _rows(tmp_path / "run" / "train.csv")[0]
+    )
+    report = export_run(tmp_path / "run")
+    assert report["max_abs_error"] <= 1e-4 and report["real_inputs"] == 2
+
+
+def test_killed_run_resumes_exactly(data: Path, tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        "-m",
+        "awda.cli",
+        "train",
+        "--preset",
+        "quick",
+        "--data",
+        str(data),
+        "--run-dir",
+        str(run),
+        "--steps",
+        "400",
+        "--set",
+        "ckpt_every=5",
+        "--set",
+        "val_every=1000",
+        "--no-export",
+    ]
+    proc = subprocess.Popen(cmd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list_checkpoints(run / "checkpoints")) < 2:
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGKILL)  # no clean-up: whatever was being written is cut off
+    proc.wait()
+    done = list_checkpoints(run / "checkpoints")
+    assert done, "no checkpoint before the kill"
+    killed_at = int(done[-1].stem.split("_")[1])
+    assert 5 <= killed_at < 400
+    over = [f"data.root={data}", f"steps={killed_at + 5}", "ckpt_every=5", "val_every=1000"]
+    train(load_config("quick", over).resolved(), run)  # resumes at killed_at
+    rows = _rows(run / "train.csv")
+    assert int(rows[-1]["step"]) == killed_at + 5
+    resumed = torch.load(list_checkpoints(run / "checkpoints")[-1], weights_only=False)
+    assert resumed["step"] == killed_at + 5
+    # The same run without the kill ends with the same weights: data, ADM and dropout are
+    # all seeded by the step or restored, so resuming is exact.
+    train(load_config("quick", over).resolved(), tmp_path / "ref")
+    ref = torch.load(list_checkpoints(tmp_path / "ref" / "checkpoints")[-1], weights_only=False)
+    for k, v in ref["model"].items():
+        torch.testing.assert_close(resumed["model"][k], v, rtol=1e-5, atol=1e-6)
+    other = load_config("quick", [*over, "lr=1e-3"]).resolved()
+    with pytest.raises(ValueError, match="another config"):
+        train(other, run)  # a different config must not silently continue the run

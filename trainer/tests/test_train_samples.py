@@ -1,0 +1,106 @@
+"""Samples: bracket sampling, task pairs from different trajectories, TS routing, ADM."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from awda.data.storage import TrajectoryStore
+from awda.train.adm import asymmetric_demo_mixup
+from awda.train.config import load_config
+from awda.train.samples import TS_HEAD, FixedPairs, TrainPairs, bracket_indices
+from awda.train.synthetic import write_dataset
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory) -> TrajectoryStore:
+    return TrajectoryStore(write_dataset(tmp_path_factory.mktemp("data"), train=3, synth=3))
+
+
+@pytest.mark.parametrize("n,t", [(41, 10), (11, 10), (10, 10), (5, 10), (100, 4)])
+def test_bracket_sampling(n: int, t: int) -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        idx = bracket_indices(n, t, rng)
+        assert len(idx) == t and idx[0] == 0 and idx[-1] == n - 1
+        assert np.all(np.diff(idx) >= 0) and idx.max() < n
+        if n >= t:  # one frame per bracket
+            edges = np.linspace(0, n, t + 1)
+            assert np.all((idx[1:-1] >= np.floor(edges[1:-2])) & (idx[1:-1] < np.ceil(edges[2:-1])))
+
+
+def test_pairs_and_ts_routing(store: TrajectoryStore) -> None:
+    cfg = load_config("quick", ["model.image_size=48"]).resolved()
+    ds = TrainPairs(store, cfg)
+    heads = []
+    for i in range(90):
+        s = ds[i]
+        heads.append(int(s["head"]))
+        assert s["demo"].shape == (cfg.model.frames, 48, 48, 3) and s["demo"].dtype == torch.uint8
+        assert s["target"].shape == (cfg.data.gt_points, 4)
+    share = np.mean(np.array(heads) == TS_HEAD)
+    assert 0.15 < share < 0.5  # ~1/3 of draws are TS self-pairs
+    again = ds[7]
+    torch.testing.assert_close(again["demo"], ds[7]["demo"])  # seeded by index: reproducible
+    no_ts = TrainPairs(store, load_config("quick", ["ablation=no_ts"]).resolved())
+    assert all(int(no_ts[i]["head"]) == 0 for i in range(30))
+
+
+def test_task_pairs_use_different_trajectories(store: TrajectoryStore, monkeypatch) -> None:
+    cfg = load_config("quick", ["data.ts_fraction=0.0"]).resolved()
+    ds = TrainPairs(store, cfg)
+    seen = []
+    real = ds.cache.get
+    monkeypatch.setattr(ds.cache, "get", lambda e: seen.append(e) or real(e))
+    for i in range(20):
+        seen.clear()
+        ds[i]
+        demo, target = seen
+        assert demo.task == target.task and demo.seed != target.seed
+
+
+def test_validation_pairs_are_fixed_and_unaugmented(store: TrajectoryStore) -> None:
+    cfg = load_config("quick").resolved()
+    a, b = FixedPairs(store, cfg, "val", 8), FixedPairs(store, cfg, "val", 8)
+    assert len(a) == 8
+    torch.testing.assert_close(a[3]["obs"], b[3]["obs"])
+    assert int(a[0]["head"]) == 0
+
+
+def test_adm_blends_with_partner_first_frame() -> None:
+    demo = torch.stack([torch.full((3, 2, 2, 3), float(i)) for i in range(4)])
+    demo[:, 1:] += 10  # later frames differ from frame 0
+    obs = torch.arange(4.0).view(4, 1, 1, 1).expand(4, 2, 2, 3)
+    d, o = asymmetric_demo_mixup(demo, obs, 1.0, torch.Generator().manual_seed(0))
+    alpha = (o[:, 0, 0, 0] - obs.roll(1, 0)[:, 0, 0, 0]) / (obs - obs.roll(1, 0))[:, 0, 0, 0]
+    assert ((alpha >= 0.3) & (alpha <= 1.0)).all()
+    want = (
+        alpha.view(4, 1, 1, 1, 1) * demo + (1 - alpha.view(4, 1, 1, 1, 1)) * demo.roll(1, 0)[:, :1]
+    )
+    torch.testing.assert_close(d, want)
+    d0, o0 = asymmetric_demo_mixup(demo, obs, 0.0, torch.Generator().manual_seed(0))
+    assert torch.equal(d0, demo) and torch.equal(o0, obs)
+
+
+def test_ablation_switches() -> None:
+    base = load_config("quick").resolved()
+    assert base.adm and base.data.use_ts and base.model.heads == 2
+    assert not load_config("quick", ["ablation=no_adm"]).resolved().adm
+    assert not load_config("quick", ["ablation=no_ts"]).resolved().data.use_ts
+    assert load_config("quick", ["ablation=single_head"]).resolved().model.heads == 1
+    only = load_config("quick", ["ablation=only_waypoints"]).resolved()
+    assert not only.adm and not only.data.use_ts
+    with pytest.raises(ValueError):
+        load_config("quick", ["ablation=nope"]).resolved()
+    with pytest.raises(KeyError):
+        load_config("quick", ["model.nope=1"])
+
+
+def test_presets_exist_with_paper_settings() -> None:
+    paper = load_config("paper")
+    assert paper.model.trunk == "resnet18" and paper.model.image_size == 224
+    assert paper.model.frames == 10 and paper.batch_size == 30 and paper.lr == 5e-4
+    cpu = load_config("cpu")
+    assert cpu.model.trunk == "conv" and 96 <= cpu.model.image_size <= 112
+    assert load_config("quick").loss.attr_weight == 0.2
