@@ -13,6 +13,7 @@ SUBCOMMAND_MODULES = [
     "awda.viz.cli",
     "awda.train.cli",
     "awda.export.cli",
+    "awda.eval.cli",
 ]
 
 

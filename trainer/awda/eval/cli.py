@@ -1,0 +1,127 @@
+"""`awda eval` (held-out closed-loop evaluation) and `awda predict` (one demo in, a plan
+out), both through the `awda-run` binary. Heavy imports happen inside the handlers."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def _checkpoint_models(args: argparse.Namespace, out: Path) -> list[Path]:
+    """Export the run's last N (or listed) checkpoints; returns the ONNX paths."""
+    from awda.export.run import export_run
+    from awda.train.checkpoint import list_checkpoints
+
+    run = Path(args.run)
+    spec = args.checkpoints
+    if spec in (None, "all"):
+        ckpts = list_checkpoints(run / "checkpoints")
+    elif spec.isdigit():
+        ckpts = list_checkpoints(run / "checkpoints")[-int(spec) :]
+    else:
+        ckpts = [Path(p) for p in spec.split(",")]
+    if not ckpts:
+        raise FileNotFoundError(f"{run}: no checkpoints")
+    models = []
+    for ck in ckpts:
+        target = out / "models" / f"{ck.stem}.onnx"
+        if not target.exists():
+            report = export_run(run, target, ck)
+            print(f"exported {ck} -> {report['path']}")
+        models.append(target)
+    return models
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    from awda.eval.episodes import resolve_tasks
+    from awda.eval.evaluate import evaluate
+    from awda.eval.link import DEFAULT_PROFILE, find_runtime
+
+    out = Path(args.out)
+    models = [Path(args.model)] if args.model else []
+    if args.run:
+        models += _checkpoint_models(args, out)
+    if not models and not args.oracle:
+        print("nothing to evaluate: give --model, --run [--checkpoints] or --oracle")
+        return 2
+    summary = evaluate(
+        models=models,
+        oracle=args.oracle,
+        tasks=resolve_tasks(args.tasks),
+        episodes=args.episodes,
+        seed=args.seed,
+        workers=args.workers,
+        out=out,
+        data_root=Path(args.data) if args.data else None,
+        runtime=str(find_runtime(args.runtime)),
+        profile=args.profile or str(DEFAULT_PROFILE),
+        pictures=not args.no_pictures,
+        max_steps=args.max_steps,
+    )
+    print((out / "summary.md").read_text())
+    return 0 if summary else 1
+
+
+def cmd_predict(args: argparse.Namespace) -> int:
+    from awda.eval.predict import predict
+
+    plan = predict(
+        model=Path(args.model),
+        demo=Path(args.demo),
+        image=Path(args.image),
+        camera=Path(args.camera),
+        out=Path(args.out),
+        runtime=args.runtime,
+        profile=args.profile,
+        engine=args.engine,
+    )
+    print(f"{len(plan['waypoints'])} waypoints -> {args.out}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add `awda eval` and `awda predict`."""
+    e = subparsers.add_parser("eval", help="closed-loop evaluation on held-out tasks via awda-run")
+    e.add_argument("--model", default=None, help="ONNX model (manifest beside it)")
+    e.add_argument("--run", default=None, help="training run folder (with --checkpoints)")
+    e.add_argument(
+        "--checkpoints",
+        default=None,
+        help="with --run: N (the last N), 'all', or comma-separated files",
+    )
+    e.add_argument(
+        "--oracle",
+        action="store_true",
+        help="also run oracle plans (5 waypoints fitted to the episode's expert)",
+    )
+    e.add_argument("--tasks", default="heldout", help="'heldout' or comma-separated names")
+    e.add_argument("--episodes", type=int, default=20, help="episodes per task")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--workers", type=int, default=1, help="processes (one env + renderer each)")
+    e.add_argument("--out", required=True, help="results folder (resumes if it exists)")
+    e.add_argument(
+        "--data",
+        default="data/metaworld-small",
+        help="data root holding the eval pool (demos of held-out tasks)",
+    )
+    e.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
+    e.add_argument("--profile", default=None, help="robot profile TOML")
+    e.add_argument("--max-steps", type=int, default=500)
+    e.add_argument("--no-pictures", action="store_true")
+    e.set_defaults(func=cmd_eval)
+
+    p = subparsers.add_parser("predict", help="one demo video + one scene image -> a plan")
+    p.add_argument("--model", required=True, help="ONNX model (manifest beside it)")
+    p.add_argument("--demo", required=True, help="video file or folder of frames")
+    p.add_argument("--image", required=True, help="scene image (o1)")
+    p.add_argument("--camera", required=True, help="JSON: the scene camera's 4x4 M")
+    p.add_argument("--out", required=True, help="output folder (plan.json, plan.png)")
+    p.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
+    p.add_argument("--profile", default=None, help="robot profile TOML")
+    p.add_argument(
+        "--engine",
+        choices=["runtime", "onnx"],
+        default="runtime",
+        help="runtime (awda-run, the product path) or onnx (onnxruntime preview)",
+    )
+    p.set_defaults(func=cmd_predict)

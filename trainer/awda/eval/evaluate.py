@@ -1,0 +1,127 @@
+"""`awda eval`: plan episodes, resume, run them through the runtime, summarise."""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from awda.eval import results
+from awda.eval.episodes import plan_episodes
+from awda.eval.runner import RunSettings, run_episodes
+
+
+def manifest_path(model: Path) -> Path:
+    return model.with_suffix(".manifest.json")
+
+
+def model_settings(model: Path) -> tuple[str, int]:
+    """(model id, image size) from the manifest beside the ONNX file."""
+    from awda.link.manifest import read_manifest
+
+    man = read_manifest(manifest_path(model))
+    if man.height != man.width:
+        raise ValueError(f"{model}: non-square images ({man.height}x{man.width}) unsupported")
+    return man.model_id, man.height
+
+
+def evaluate(
+    *,
+    models: list[Path],
+    oracle: bool,
+    tasks: list[str],
+    episodes: int,
+    seed: int,
+    workers: int,
+    out: Path,
+    data_root: Path | None,
+    runtime: str,
+    profile: str,
+    pictures: bool = True,
+    max_steps: int = 500,
+    image_size: int = 112,
+    timeouts: dict[str, float] | None = None,
+    log: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Evaluate each model (and/or the oracle) on `tasks`; returns the summary."""
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "episodes.jsonl"
+    results.repair_tail(path)
+    done = results.done_keys(path)
+    runs: list[tuple[RunSettings, list]] = []
+    common = dict(
+        runtime=runtime,
+        profile=profile,
+        out=str(out),
+        pictures=pictures,
+        max_steps=max_steps,
+        timeouts=timeouts or {},
+    )
+    if oracle:
+        s = RunSettings(
+            model=None, model_id="oracle", mode="oracle", image_size=image_size, **common
+        )
+        runs.append((s, plan_episodes(tasks, episodes, seed, None, need_demo=False)))
+    for model in models:
+        model_id, size = model_settings(model)
+        s = RunSettings(
+            model=str(model), model_id=model_id, mode="model", image_size=size, **common
+        )
+        runs.append((s, plan_episodes(tasks, episodes, seed, data_root, need_demo=True)))
+    t0 = time.perf_counter()
+    new = 0
+    for s, specs in runs:
+        todo = [e for e in specs if (s.model_id, s.mode, e.task, e.episode) not in done]
+        log(
+            f"{s.mode} {s.model_id}: {len(todo)} episodes to run "
+            f"({len(specs) - len(todo)} already done)"
+        )
+
+        def on_row(row: dict[str, Any]) -> None:
+            nonlocal new
+            results.append_row(path, row)
+            new += 1
+            verdict = "ok  " if row["success"] else "FAIL"
+            log(
+                f"  {verdict} {row['task']} #{row['episode']} steps {row['steps']} "
+                f"{row.get('failure') or ''} ({row.get('seconds', 0):.1f} s)"
+            )
+
+        if todo:
+            run_episodes(todo, s, workers, on_row)
+    wall = time.perf_counter() - t0
+    keep = {(s.model_id, s.mode) for s, _ in runs}
+    rows = [
+        r
+        for r in results.read_rows(path)
+        if (r["model"], r["mode"]) in keep and r["task"] in tasks and r["episode"] < episodes
+    ]
+    meta = {
+        "command": "awda eval",
+        "tasks": ",".join(tasks),
+        "episodes per task": episodes,
+        "seed": seed,
+        "workers": workers,
+        "machine": f"{platform.node()} ({platform.machine()}, {_cpus()} CPUs)",
+        "runtime": runtime,
+        "episodes run now": new,
+        "episodes/s (this invocation)": round(new / wall, 3) if new and wall > 0 else None,
+    }
+    from awda.eval.summary import write_summary
+
+    summary = write_summary(out, rows, meta)
+    if pictures:
+        from awda.eval.pictures import write_index
+
+        write_index(out, rows)
+    (out / "models.json").write_text(json.dumps([str(m) for m in models], indent=1) + "\n")
+    return summary
+
+
+def _cpus() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0))

@@ -1,0 +1,51 @@
+"""Results file: one JSON line per finished episode, appended atomically; resumable."""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+
+def episode_key(row: dict[str, Any]) -> tuple[str, str, str, int]:
+    """What identifies an episode across runs of the same evaluation."""
+    return (row["model"], row["mode"], row["task"], int(row["episode"]))
+
+
+def append_row(path: Path, row: dict[str, Any]) -> None:
+    """Append one line with a single write on an O_APPEND descriptor, then fsync."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = (json.dumps(row, separators=(",", ":")) + "\n").encode()
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, data)
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def read_rows(path: Path) -> list[dict[str, Any]]:
+    """Every complete line; a torn last line (killed mid-write) is ignored."""
+    if not path.exists():
+        return []
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return rows
+
+
+def done_keys(path: Path) -> set[tuple[str, str, str, int]]:
+    return {episode_key(r) for r in read_rows(path)}
+
+
+def repair_tail(path: Path) -> None:
+    """End a file torn mid-line with a newline, so the next append starts a fresh line."""
+    if path.exists() and path.stat().st_size:
+        with open(path, "rb+") as f:
+            f.seek(-1, os.SEEK_END)
+            if f.read(1) != b"\n":
+                f.write(b"\n")

@@ -1,0 +1,194 @@
+"""Run episodes: one Meta-World scene and one runtime process per worker process."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from awda.eval.episodes import EpisodeSpec
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """What every worker needs (picklable)."""
+
+    runtime: str  # the awda-run binary
+    profile: str  # robot profile TOML
+    model: str | None  # ONNX file; None = oracle mode (runtime without a model)
+    model_id: str
+    mode: str  # "model" | "oracle"
+    image_size: int
+    out: str
+    pictures: bool = True
+    max_steps: int = 500
+    oracle_iters: int = 200
+    timeouts: dict[str, float] = field(default_factory=dict)
+
+    def argv(self) -> list[str]:
+        argv = [self.runtime, "--profile", self.profile]
+        return argv + (["--model", self.model] if self.model else [])
+
+
+class EpisodeRunner:
+    """Per-process state: the runtime bridge and the current task's scene."""
+
+    def __init__(self, s: RunSettings) -> None:
+        import torch
+
+        from awda.eval.bridge import Bridge, Timeouts
+        from awda.link.profile import read_profile
+
+        torch.set_num_threads(1)  # one core per worker; the soft-DTW fit is tiny
+        self.s = s
+        self.profile = read_profile(s.profile)
+        logs = Path(s.out) / "logs"
+        logs.mkdir(parents=True, exist_ok=True)
+        import os
+
+        self.bridge = Bridge(
+            s.argv(),
+            self.profile,
+            Timeouts(**s.timeouts),
+            stderr_path=logs / f"runtime-{os.getpid()}.log",
+        )
+        self.scene = None
+
+    def _scene(self, task: str):
+        from awda.sim.env import Scene
+
+        if self.scene is None or self.scene.task != task:
+            self.close_scene()
+            depth = self.profile.eye_in_hand.intrinsics.width
+            self.scene = Scene(task, image_size=self.s.image_size, depth_size=depth)
+        return self.scene
+
+    def close_scene(self) -> None:
+        if self.scene is not None:
+            self.scene.close()
+            self.scene = None
+
+    def close(self) -> None:
+        self.bridge.drop()
+        self.close_scene()
+
+    def run(self, spec: EpisodeSpec) -> dict[str, Any]:
+        """One episode -> its results row (pictures written as a side effect)."""
+        from awda.eval import wire
+        from awda.eval.expert import expert_reference
+        from awda.eval.outcome import failure_reason
+
+        t0 = time.perf_counter()
+        scene = self._scene(spec.task)
+        ref = expert_reference(scene, spec.task, spec.variation)
+        demo, plan, oracle = None, None, None
+        if self.s.mode == "oracle":
+            from awda.eval.oracle import fit_oracle
+
+            oracle = fit_oracle(ref, scene.camera_matrix, iters=self.s.oracle_iters)
+            plan = wire.waypoints(oracle.xyz, oracle.bits)
+        else:
+            from awda.data.storage import load_trajectory
+
+            demo = load_trajectory(spec.demo_path).frames
+        roll = self.bridge.run(
+            scene, spec.episode, spec.variation, demo=demo, plan=plan, max_steps=self.s.max_steps
+        )
+        fault = roll.fault.reason if roll.fault else None
+        row: dict[str, Any] = {
+            "model": self.s.model_id,
+            "mode": self.s.mode,
+            **asdict(spec),
+            "success": roll.success,
+            "steps": roll.steps,
+            "failure": failure_reason(roll.success, roll.tcp, roll.obj, ref, fault),
+            "fault_detail": roll.fault.detail if roll.fault else None,
+            "plan": roll.plan,
+            "trace": roll.trace,
+            "summary": roll.summary,
+            "depth_requests": roll.depth_requests,
+            "expert": {
+                "steps": ref.num_steps,
+                "success": ref.success,
+                "grasps": ref.grasps,
+                "interaction_point": [round(float(x), 4) for x in ref.interaction_point()],
+            },
+            "oracle_loss": oracle.loss if oracle else None,
+            "seconds": round(time.perf_counter() - t0, 3),
+        }
+        if self.s.pictures:
+            from awda.eval.pictures import episode_picture, picture_name
+
+            path = Path(self.s.out) / "pictures" / picture_name(row)
+            episode_picture(
+                path, demo, roll.o1, scene.rgb(), roll.plan, scene.camera_matrix, title=_title(row)
+            )
+            row["picture"] = str(path.relative_to(self.s.out))
+        return row
+
+
+def _title(row: dict[str, Any]) -> str:
+    verdict = "SUCCESS" if row["success"] else f"FAIL ({row['failure']})"
+    return f"{row['task']} #{row['episode']} [{row['mode']}] {verdict} in {row['steps']} steps"
+
+
+_RUNNER: EpisodeRunner | None = None
+
+
+def _init_worker(s: RunSettings) -> None:
+    global _RUNNER
+    import atexit
+
+    _RUNNER = EpisodeRunner(s)
+    atexit.register(_RUNNER.close)
+
+
+def _run_in_worker(spec: EpisodeSpec) -> dict[str, Any]:
+    return _guarded(_RUNNER, spec)
+
+
+def _guarded(runner: EpisodeRunner, spec: EpisodeSpec) -> dict[str, Any]:
+    """Any error of the bridge or the scene becomes a recorded failure, not a crash."""
+    try:
+        return runner.run(spec)
+    except Exception as e:  # noqa: BLE001 - an evaluation must go on
+        runner.bridge.drop()
+        runner.close_scene()
+        return {
+            "model": runner.s.model_id,
+            "mode": runner.s.mode,
+            **asdict(spec),
+            "success": False,
+            "steps": 0,
+            "failure": "bridge_error",
+            "fault_detail": f"{type(e).__name__}: {e}",
+            "plan": [],
+            "trace": [],
+        }
+
+
+def run_episodes(
+    specs: list[EpisodeSpec], s: RunSettings, workers: int, on_row: Callable[[dict[str, Any]], None]
+) -> None:
+    """Run `specs` (sorted by task so workers keep their scene), calling on_row per result."""
+    specs = sorted(specs, key=lambda e: (e.task, e.episode))
+    if workers <= 1:
+        runner = EpisodeRunner(s)
+        try:
+            for spec in specs:
+                on_row(_guarded(runner, spec))
+        finally:
+            runner.close()
+        return
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(workers, initializer=_init_worker, initargs=(s,), maxtasksperchild=None) as pool:
+        for row in pool.imap_unordered(_run_in_worker, specs, chunksize=1):
+            on_row(row)
+
+
+def episodes_per_second(rows: list[dict[str, Any]], wall: float) -> float:
+    return len(rows) / wall if wall > 0 else float("nan")

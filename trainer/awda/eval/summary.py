@@ -1,0 +1,142 @@
+"""Success tables: per task and easy / hard / all / sweep-into, mean ± standard error,
+beside the paper's numbers (METHOD.md). With one checkpoint the error is over episodes;
+with several it is over the checkpoints' means, as the paper reports it."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Any
+
+from awda.link.manifest import write_atomic
+
+EASY = ("button-press-v3", "pick-place-wall-v3")
+HARD = ("window-open-v3", "door-unlock-v3")
+GROUPS: dict[str, tuple[str, ...]] = {
+    "easy": EASY,
+    "hard": HARD,
+    "all": EASY + HARD,
+    "sweep-into": ("sweep-into-v3",),
+}
+# METHOD.md's table (Meta-World v2, mujoco-py): AWDA Full-1 / T-OSIL / OSVI-WM.
+PAPER = {
+    "easy": {"awda_full1": 0.66, "t_osil": 0.50, "later_best": 0.96},
+    "hard": {"awda_full1": 0.30, "t_osil": 0.07, "later_best": 0.715},
+    "all": {"awda_full1": 0.48, "t_osil": 0.28, "later_best": 0.838},
+}
+CAVEAT = (
+    "Paper numbers: Meta-World v2 (mujoco-py), 20 episodes per task per snapshot, "
+    "standard errors over snapshots. Ours: Meta-World v3 (mujoco 3.3.0)."
+)
+
+
+def mean_se(values: list[float]) -> tuple[float, float]:
+    """Mean and standard error of the mean (sample std / sqrt(n); 0 for n < 2)."""
+    n = len(values)
+    if n == 0:
+        return float("nan"), float("nan")
+    mu = sum(values) / n
+    if n < 2:
+        return mu, 0.0
+    var = sum((v - mu) ** 2 for v in values) / (n - 1)
+    return mu, math.sqrt(var / n)
+
+
+def _group_over_episodes(per_task: dict[str, list[float]], tasks: tuple[str, ...]) -> tuple:
+    """Mean of task means; error combined from the tasks' errors (independent episodes)."""
+    stats = [mean_se(per_task[t]) for t in tasks if per_task.get(t)]
+    if len(stats) < len(tasks):
+        return float("nan"), float("nan")
+    mu = sum(s[0] for s in stats) / len(stats)
+    return mu, math.sqrt(sum(s[1] ** 2 for s in stats)) / len(stats)
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """{mode: {tasks: {task: {...}}, groups: {...}, failures: {...}, checkpoints: [...]}}."""
+    out: dict[str, Any] = {}
+    by_mode: dict[str, list] = defaultdict(list)
+    for r in rows:
+        by_mode[r["mode"]].append(r)
+    for mode, rs in sorted(by_mode.items()):
+        models = sorted({r["model"] for r in rs})
+        # per model, per task: 0/1 successes
+        succ: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+        for r in rs:
+            succ[r["model"]][r["task"]].append(float(bool(r["success"])))
+        tasks = sorted({r["task"] for r in rs})
+        entry: dict[str, Any] = {"checkpoints": models, "tasks": {}, "groups": {}}
+        over = "episodes" if len(models) == 1 else "checkpoints"
+        entry["error_over"] = over
+        for t in tasks:
+            if over == "episodes":
+                mu, se = mean_se(succ[models[0]][t])
+            else:
+                mu, se = mean_se([mean_se(succ[m][t])[0] for m in models if succ[m][t]])
+            n = sum(len(succ[m][t]) for m in models)
+            entry["tasks"][t] = {"mean": mu, "se": se, "episodes": n}
+        for g, members in GROUPS.items():
+            if over == "episodes":
+                mu, se = _group_over_episodes(succ[models[0]], members)
+            else:
+                vals = [_group_over_episodes(succ[m], members)[0] for m in models]
+                mu, se = mean_se([v for v in vals if not math.isnan(v)])
+            entry["groups"][g] = {"mean": mu, "se": se, "paper": PAPER.get(g)}
+        entry["failures"] = dict(Counter(r["failure"] or "success" for r in rs))
+        entry["episodes"] = len(rs)
+        steps = [r["steps"] for r in rs if r["success"]]
+        entry["mean_steps_success"] = sum(steps) / len(steps) if steps else None
+        out[mode] = entry
+    return out
+
+
+def _fmt(mu: float, se: float) -> str:
+    return "n/a" if math.isnan(mu) else f"{mu:.2f} ± {se:.2f}"
+
+
+def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> str:
+    lines = ["# Held-out evaluation", ""]
+    for k, v in (meta or {}).items():
+        lines.append(f"- {k}: {v}")
+    modes = sorted(summary)
+    if meta:
+        lines.append("")
+    lines += ["| task | " + " | ".join(modes) + " |", "|---|" + "---|" * len(modes)]
+    tasks = sorted({t for m in modes for t in summary[m]["tasks"]})
+    for t in tasks:
+        cells = []
+        for m in modes:
+            s = summary[m]["tasks"].get(t)
+            cells.append(f"{_fmt(s['mean'], s['se'])} (n={s['episodes']})" if s else "")
+        lines.append(f"| {t} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "| group | " + " | ".join(modes) + " | paper AWDA Full-1 | T-OSIL | OSVI-WM |",
+        "|---|" + "---|" * (len(modes) + 3),
+    ]
+    for g in GROUPS:
+        cells = [
+            _fmt(summary[m]["groups"][g]["mean"], summary[m]["groups"][g]["se"]) for m in modes
+        ]
+        p = PAPER.get(g) or {}
+        paper = [f"{p[k]:.2f}" if k in p else "-" for k in ("awda_full1", "t_osil", "later_best")]
+        lines.append(f"| {g} | " + " | ".join(cells + paper) + " |")
+    lines += ["", CAVEAT, "", "Failure reasons:", ""]
+    for m in modes:
+        f = summary[m]["failures"]
+        lines.append(
+            f"- {m} (errors over {summary[m]['error_over']}): "
+            + ", ".join(f"{k} {v}" for k, v in sorted(f.items()))
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_summary(out: Path, rows: list[dict[str, Any]], meta: dict[str, Any]) -> dict:
+    summary = summarise(rows)
+    write_atomic(
+        out / "summary.json",
+        (json.dumps({"meta": meta, "summary": summary}, indent=1) + "\n").encode(),
+    )
+    write_atomic(out / "summary.md", to_markdown(summary, meta).encode())
+    return summary

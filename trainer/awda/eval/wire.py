@@ -1,0 +1,61 @@
+"""Conversions between simulator arrays and wire messages (data only, no decisions)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from awda.link import messages as m
+from awda.sim.env import DepthView as SimDepth
+
+
+def camera_matrix(mat: np.ndarray) -> m.CameraMatrix:
+    return m.CameraMatrix(tuple(tuple(float(x) for x in row) for row in np.asarray(mat)))
+
+
+def intrinsics(view: SimDepth) -> m.Intrinsics:
+    h, w = view.depth.shape
+    fx, fy, cx, cy = (float(x) for x in view.intrinsics)
+    return m.Intrinsics(width=w, height=h, fx=fx, fy=fy, cx=cx, cy=cy)
+
+
+def rgb(img: np.ndarray) -> m.RgbView:
+    img = np.ascontiguousarray(img, dtype=np.uint8)
+    h, w, _ = img.shape
+    return m.RgbView(width=w, height=h, data=img.tobytes())
+
+
+def depth(view: SimDepth) -> m.DepthObservation:
+    h, w = view.depth.shape
+    data = np.ascontiguousarray(view.depth, dtype="<f4").tobytes()
+    pose = m.Pose(
+        position=tuple(float(x) for x in view.position),
+        rotation=tuple(tuple(float(x) for x in row) for row in view.rotation),
+    )
+    return m.DepthObservation(m.DepthView(w, h, m.DepthUnit.METRES, data), pose)
+
+
+def waypoints(xyz: np.ndarray, bits: np.ndarray) -> tuple[m.Waypoint, ...]:
+    """[K, 3] positions and [K] attribute bit masks -> wire waypoints."""
+    return tuple(
+        m.Waypoint(tuple(float(c) for c in p), m.AttributeMask(int(b)))
+        for p, b in zip(np.asarray(xyz), np.asarray(bits), strict=True)
+    )
+
+
+def plan_to_json(report: m.PlanReport) -> list[dict]:
+    """The runtime's plan as JSON rows: position, attribute bits, clamped flag."""
+    return [
+        {
+            "position": [round(float(c), 5) for c in w.position],
+            "attributes": int(w.attributes.bits),
+            "clamped": bool(report.clamped >> i & 1),
+        }
+        for i, w in enumerate(report.plan.waypoints)
+    ]
+
+
+def pick_frames(count: int, limit: int) -> np.ndarray:
+    """Indices of at most `limit` of `count` frames, evenly spaced, first and last kept."""
+    if count <= limit:
+        return np.arange(count)
+    return np.unique(np.round(np.linspace(0, count - 1, limit)).astype(int))
