@@ -44,6 +44,7 @@ def evaluate(
     max_steps: int = 500,
     image_size: int = 112,
     timeouts: dict[str, float] | None = None,
+    oracle_iters: int = 200,
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Evaluate each model (and/or the oracle) on `tasks`; returns the summary."""
@@ -59,6 +60,7 @@ def evaluate(
         pictures=pictures,
         max_steps=max_steps,
         timeouts=timeouts or {},
+        oracle_iters=oracle_iters,
     )
     if oracle:
         s = RunSettings(

@@ -1,0 +1,70 @@
+"""The evaluation loop end to end against the fake runtime (oracle mode, short episodes):
+results JSONL, resume, summary, pictures, and a runtime killed mid-episode."""
+
+from __future__ import annotations
+
+import json
+import stat
+import sys
+from pathlib import Path
+
+import pytest
+
+from awda.eval.evaluate import evaluate
+from awda.eval.link import DEFAULT_PROFILE
+from awda.eval.results import read_rows
+
+FAKE = Path(__file__).with_name("eval_fake_runtime.py")
+
+
+@pytest.fixture()
+def fake_runtime(tmp_path: Path) -> str:
+    exe = tmp_path / "awda-run-fake"
+    exe.write_text(f'#!/bin/sh\nexec "{sys.executable}" "{FAKE}" "$@"\n')
+    exe.chmod(exe.stat().st_mode | stat.S_IXUSR)
+    return str(exe)
+
+
+def _eval(out: Path, runtime: str, episodes: int) -> dict:
+    return evaluate(
+        models=[],
+        oracle=True,
+        tasks=["button-press-v3"],
+        episodes=episodes,
+        seed=0,
+        workers=1,
+        out=out,
+        data_root=None,
+        runtime=runtime,
+        profile=str(DEFAULT_PROFILE),
+        max_steps=40,
+        image_size=64,
+        oracle_iters=10,
+        timeouts={"step": 3.0},
+        log=lambda _s: None,
+    )
+
+
+def test_loop_results_resume_summary_pictures(tmp_path, fake_runtime, monkeypatch):
+    monkeypatch.setenv("FAKE_FAULT", "kill:5")  # every runtime dies at step 5
+    out = tmp_path / "eval"
+    summary = _eval(out, fake_runtime, 1)
+    rows = read_rows(out / "episodes.jsonl")
+    assert len(rows) == 1
+    r = rows[0]
+    assert r["failure"] == "runtime_crash" and r["steps"] == 5 and not r["success"]
+    assert len(r["plan"]) == 5 and r["oracle_loss"] is not None
+    assert r["expert"]["success"] and (out / r["picture"]).exists()
+    assert summary["oracle"]["tasks"]["button-press-v3"]["episodes"] == 1
+
+    monkeypatch.setenv("FAKE_FAULT", "")
+    summary = _eval(out, fake_runtime, 2)  # resumes: only episode 1 runs
+    rows = read_rows(out / "episodes.jsonl")
+    assert [x["episode"] for x in rows] == [0, 1]
+    assert rows[1]["failure"] in ("ran_out_of_steps", "target_not_reached", None)
+    assert rows[1]["steps"] > 5 and rows[1]["trace"]
+    data = json.loads((out / "summary.json").read_text())
+    assert data["summary"]["oracle"]["episodes"] == 2
+    md = (out / "summary.md").read_text()
+    assert "button-press-v3" in md and "0.48" in md and "v2" in md
+    assert "[png]" in (out / "pictures" / "index.md").read_text()

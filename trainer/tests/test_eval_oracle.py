@@ -1,0 +1,55 @@
+"""The oracle plan: the training loss itself, fitted to an expert trajectory."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from awda.eval.expert import Reference
+from awda.eval.oracle import GT_POINTS, _init, fit_oracle, five_set_loss
+from awda.sim.camera import THIRD_PERSON, camera_matrix
+from awda.train.config import LossConfig
+from awda.train.loss import waypoint_loss
+from awda.train.samples import ground_truth
+
+CAM = camera_matrix(THIRD_PERSON.position(), THIRD_PERSON.rotation(), THIRD_PERSON.fovy, 112, 112)
+
+
+def _ref() -> Reference:
+    """Down to an object, grasp, lift and carry: a pick-place-like path."""
+    a = np.linspace([0, 0.6, 0.2], [0.05, 0.65, 0.02], 30)
+    b = np.linspace([0.05, 0.65, 0.02], [0.05, 0.65, 0.2], 20)
+    c = np.linspace([0.05, 0.65, 0.2], [-0.1, 0.8, 0.2], 30)
+    tcp = np.concatenate((a, b, c))
+    attr = np.zeros((len(tcp), 1), np.uint8)
+    attr[30:] = 1
+    return Reference(tcp=tcp, attributes=attr, success=True, object_start=tcp[30])
+
+
+def test_five_set_loss_is_the_training_loss():
+    ref = _ref()
+    cam = torch.tensor(CAM, dtype=torch.float32)[None]
+    gt = torch.tensor(ground_truth(ref, GT_POINTS), dtype=torch.float32)[None]
+    start = torch.tensor(ref.tcp[0], dtype=torch.float32)[None]
+    five = _init(ref, cam, 5) + 0.01 * torch.randn(1, 5, 4)
+    full = torch.cat((torch.zeros(1, 10, 4), five), 1)
+    full[..., 2] = 1.0
+    full[:, 10:] = five
+    _, per_set = waypoint_loss(full, cam, start, gt, LossConfig())
+    ours = five_set_loss(five, cam, start, gt, LossConfig())
+    assert torch.allclose(ours.double(), per_set[-1].double(), rtol=1e-5, atol=1e-7)
+
+
+def test_fit_finds_the_grasp_and_improves_the_loss():
+    torch.manual_seed(0)
+    ref = _ref()
+    start_loss = fit_oracle(ref, CAM, iters=1).loss
+    plan = fit_oracle(ref, CAM, iters=150)
+    assert plan.loss <= start_loss
+    on = np.flatnonzero(plan.bits & 1)
+    assert on.size and plan.bits[-1] == 1 and plan.bits[0] == 0
+    # Interpolated points carry their segment's END attribute, so the loss puts the
+    # descent's end (off) at the object and the first "on" waypoint up the lift.
+    assert on[0] >= 1
+    assert np.linalg.norm(plan.xyz[on[0] - 1] - ref.interaction_point()) < 0.02
+    assert np.linalg.norm(plan.xyz[-1] - ref.tcp[-1]) < 0.02

@@ -1,0 +1,87 @@
+"""Summary statistics, failure reasons and the results file."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from awda.eval.expert import Reference
+from awda.eval.outcome import failure_reason
+from awda.eval.results import append_row, done_keys, read_rows, repair_tail
+from awda.eval.summary import mean_se, summarise, to_markdown
+
+
+def _row(model: str, task: str, ep: int, ok: bool) -> dict:
+    return {
+        "model": model,
+        "mode": "model",
+        "task": task,
+        "episode": ep,
+        "success": ok,
+        "steps": 10,
+        "failure": None if ok else "ran_out_of_steps",
+    }
+
+
+def test_mean_se():
+    mu, se = mean_se([1, 0, 1, 0])
+    assert mu == 0.5 and math.isclose(se, math.sqrt((4 * 0.25 / 3) / 4))
+    assert mean_se([1.0]) == (1.0, 0.0)
+
+
+def test_errors_over_episodes_then_over_checkpoints():
+    rows = [_row("a", "button-press-v3", i, i % 2 == 0) for i in range(4)]
+    rows += [_row("a", "pick-place-wall-v3", i, True) for i in range(4)]
+    s = summarise(rows)["model"]
+    assert s["error_over"] == "episodes"
+    assert s["tasks"]["button-press-v3"]["mean"] == 0.5
+    easy = s["groups"]["easy"]
+    assert easy["mean"] == 0.75 and easy["paper"]["awda_full1"] == 0.66
+    assert math.isnan(s["groups"]["hard"]["mean"])
+    rows += [_row("b", "button-press-v3", i, True) for i in range(4)]
+    rows += [_row("b", "pick-place-wall-v3", i, True) for i in range(4)]
+    s = summarise(rows)["model"]
+    assert s["error_over"] == "checkpoints"
+    bp = s["tasks"]["button-press-v3"]
+    assert bp["mean"] == 0.75 and math.isclose(bp["se"], 0.25)
+    assert "easy" in to_markdown(summarise(rows))
+
+
+def test_results_file_appends_resumes_and_survives_a_torn_line(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    append_row(path, _row("a", "t", 0, True))
+    with open(path, "a") as f:
+        f.write('{"model": "a", "mo')  # killed mid-write
+    repair_tail(path)
+    append_row(path, _row("a", "t", 1, False))
+    assert [r["episode"] for r in read_rows(path)] == [0, 1]
+    assert done_keys(path) == {("a", "model", "t", 0), ("a", "model", "t", 1)}
+
+
+def _ref(grasps: bool) -> Reference:
+    tcp = np.linspace([0, 0.6, 0.2], [0, 0.8, 0.02], 20)
+    attr = np.zeros((20, 1), np.uint8)
+    if grasps:
+        attr[10:] = 1
+    return Reference(tcp=tcp, attributes=attr, success=True, object_start=np.array([0, 0.7, 0.02]))
+
+
+def test_failure_reasons():
+    ref = _ref(True)
+    far = np.tile([0.3, 0.4, 0.3], (5, 1))
+    obj = np.tile([0, 0.7, 0.02], (5, 1))
+    assert failure_reason(True, far, obj, ref) is None
+    assert failure_reason(False, far, obj, ref, "runtime_hang") == "runtime_hang"
+    assert failure_reason(False, far, obj, ref) == "target_not_reached"
+    near = np.tile(ref.interaction_point(), (5, 1))
+    assert failure_reason(False, near, obj, ref) == "grasp_failed"
+    lifted = obj.copy()
+    lifted[2, 2] = 0.15  # lifted, then back on the table away from the fingers
+    tcp = near.copy()
+    tcp[3:] += [0, 0, 0.2]
+    assert failure_reason(False, tcp, lifted, ref) == "object_dropped"
+    assert failure_reason(False, near, obj, _ref(False)) == "target_not_reached"
+    assert failure_reason(False, np.tile(_ref(False).tcp[-1], (5, 1)), obj, _ref(False)) == (
+        "ran_out_of_steps"
+    )
