@@ -15,7 +15,9 @@ from awda.eval.runner import RunSettings, run_episodes
 
 
 def manifest_path(model: Path) -> Path:
-    return model.with_suffix(".manifest.json")
+    """`<model>.onnx.manifest.json` (what `awda export` writes), else `<name>.manifest.json`."""
+    beside = Path(f"{model}.manifest.json")
+    return beside if beside.exists() else model.with_suffix(".manifest.json")
 
 
 def model_settings(model: Path) -> tuple[str, int]:
