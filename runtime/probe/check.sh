@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Builds the no_std probe with panic = "abort" and shows that the archive needs no std:
+# it defines no std symbol and its only undefined symbols are the C memory routines
+# every target provides (memcpy & co.).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+cargo build -p awda-probe --profile probe
+lib=target/probe/libawda_probe.a
+# readelf, not nm: binutils' nm trips over rustc's objects through its LTO plugin.
+if readelf -sW "$lib" | awk '{print $8}' | grep '_ZN3std' >/dev/null; then
+    echo "probe: std symbols found in $lib" >&2
+    exit 1
+fi
+# Resolve the archive's members against each other; what stays undefined is what a
+# firmware image would have to provide.
+obj=$(mktemp --suffix=.o)
+trap 'rm -f "$obj"' EXIT
+ld -r --whole-archive "$lib" -o "$obj"
+undefined=$(readelf -sW "$obj" | awk '$7 == "UND" && $8 != "" {print $8}' | sort -u | grep -v -E '^(memcpy|memmove|memset|memcmp|bcmp|strlen)$' || true)
+if [ -n "$undefined" ]; then
+    echo "probe: unexpected undefined symbols:" >&2
+    echo "$undefined" >&2
+    exit 1
+fi
+symbols=$(readelf -sW "$obj")
+grep -q ' GLOBAL DEFAULT .* awda_probe_selftest$' <<<"$symbols" || { echo "probe: entry point missing" >&2; exit 1; }
+# Run the firmware path once from C (the C program brings libc's memcpy, nothing else).
+exe=$(mktemp)
+trap 'rm -f "$obj" "$exe"' EXIT
+printf 'int awda_probe_selftest(void);\nint main(void) { return awda_probe_selftest() != 0; }\n' |
+    cc -x c - -x none "$lib" -o "$exe"
+"$exe" || { echo "probe: selftest failed" >&2; exit 1; }
+echo "probe: $lib links without std ($(du -h "$lib" | cut -f1))"
