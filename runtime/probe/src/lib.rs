@@ -1,5 +1,5 @@
 //! Embeddability probe: `awda-core` and `awda-schema` linked into a `staticlib` with no
-//! `std`, its own panic handler, built with `panic = "abort"` (profile `probe`).
+//! `std`, its own panic handler, built with `panic = "abort"` (its own workspace and release profile).
 //!
 //! `awda_probe_selftest` walks the firmware path once: decode a `State` frame from a
 //! byte stream, run a control step, encode the `Command` frame. `check.sh` builds the
