@@ -7,13 +7,13 @@ presets:
     per_task: {train: 3, val: 1, eval: 2, synth: 2}
   cpu:  # the default: 112 px, the full-size set of the paper's code
     image_size: 112
-    max_frames: 41
+    max_frames: 31
     per_task: {train: 100, val: 10, eval: 100, synth: 100}
   small:  # the early data set for model development (data/metaworld-small)
     image_size: 112
-    max_frames: 41
+    max_frames: 31
     per_task: {train: 6, val: 2, eval: 4, synth: 3}
   paper:  # the paper's image size
     image_size: 224
-    max_frames: 41
+    max_frames: 31
     per_task: {train: 100, val: 10, eval: 100, synth: 100}

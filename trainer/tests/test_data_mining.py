@@ -109,5 +109,5 @@ def test_closing_on_nothing_in_sim() -> None:
     with Scene("reach-v3", image_size=32, depth_size=0) as scene:
         rec = rollout.run(scene, 0, close_in_air, max_steps=40)
     arr = rec.arrays()
-    assert arr["gripper"][-1] < 0.33  # the jaws met
+    assert arr["gripper"][-1] < 0.31  # the jaws met
     assert not mine_object_in_gripper(arr["gripper"], arr["action"]).any()

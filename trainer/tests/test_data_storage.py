@@ -8,7 +8,11 @@ import numpy as np
 import pytest
 
 from awda.data.storage import (
-    CorruptTrajectoryError, Trajectory, TrajectoryStore, load_trajectory, save_trajectory,
+    CorruptTrajectoryError,
+    Trajectory,
+    TrajectoryStore,
+    load_trajectory,
+    save_trajectory,
 )
 
 

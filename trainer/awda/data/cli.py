@@ -119,6 +119,14 @@ def cmd_check(args: argparse.Namespace) -> int:
     return 1 if bad else 0
 
 
+def cmd_remine(args: argparse.Namespace) -> int:
+    from awda.data.remine import remine
+
+    seen, changed = remine(args.root, _config(args).mining)
+    print(f"{seen} expert trajectories, {changed} re-labelled")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     from awda.data.bench import run_bench
 
@@ -144,6 +152,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     c = sub.add_parser("check", help="verify every trajectory file of a data root")
     c.add_argument("root")
     c.set_defaults(func=cmd_check)
+
+    r = sub.add_parser("remine", help="recompute mined attributes with the config's mining settings")
+    r.add_argument("root")
+    r.add_argument("--config", default=None)
+    r.add_argument("--preset", default="cpu")
+    r.add_argument("--image-size", type=int, default=None)
+    r.set_defaults(func=cmd_remine)
 
     b = sub.add_parser("bench", help="measure generation throughput, extrapolate the full set")
     _add_common(b)

@@ -16,7 +16,7 @@ DEFAULT_CONFIG = Path(__file__).resolve().parents[3] / "configs" / "data" / "met
 @dataclass(frozen=True)
 class DataConfig:
     image_size: int = 112  # square third-person frames (224 for the paper preset)
-    max_frames: int = 41  # frames stored per trajectory: 4 per demo bracket + the first
+    max_frames: int = 31  # frames stored per trajectory: 3 per demo bracket + the first
     steps_after_success: int = 5  # expert rollouts stop this many steps after first success
     max_retries: int = 10  # fresh variations tried per slot before giving up on it
     chunk: int = 10  # trajectories per worker job (one task each: one env per job)

@@ -46,7 +46,8 @@ class SlotResult:
     grasped: bool = False
     skipped: bool = False  # already on disk
     attempts: int = 0
-    seconds: float = 0.0
+    seconds: float = 0.0  # wall clock
+    cpu_seconds: float = 0.0  # this process's CPU time: the cost on a dedicated core
 
 
 def plan_jobs(
@@ -174,7 +175,7 @@ class Worker:
         splits.check_allowed(job.task, job.split, job.origin)  # again, in case of direct use
         out = []
         for slot in job.slots:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             done = existing_seed(
                 self.root, job.split, job.origin, job.task, slot, self.cfg.max_retries
             )
@@ -191,12 +192,13 @@ class Worker:
                     result = SlotResult(
                         job.task, job.split, job.origin, slot, seed, steps=traj.num_steps,
                         grasped=bool(traj.attributes.any()), attempts=retry + 1,
-                        seconds=time.perf_counter() - t0,
+                        seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
                     )
                     break
             else:
                 result = SlotResult(job.task, job.split, job.origin, slot, None,
-                                    attempts=self.cfg.max_retries, seconds=time.perf_counter() - t0)
+                                    attempts=self.cfg.max_retries, seconds=time.perf_counter() - t0,
+                                    cpu_seconds=time.process_time() - c0)
             out.append(result)
         return out
 

@@ -21,8 +21,9 @@ class MiningParams:
     close_cmd: float = 0.1  # action[3] at or above this counts as "close" (c_t)
     lookahead: int = 10  # d
     delta: float = -0.05  # opening change over d steps above this = jaws stopped
-    # Measured on v3 (docs/DATA.md): closed on nothing ~0.30, thinnest held object >= ~0.37.
-    closed_on_nothing: float = 0.33
+    # v3, measured (docs/DATA.md): jaws closed on nothing settle at <= 0.297; the thinnest
+    # objects held apart from the peg (sticks, shelf-place block) at >= 0.32.
+    closed_on_nothing: float = 0.31
     window: int = 6
     min_hits: int = 4
     onset_delay: int = 4

@@ -11,10 +11,11 @@ import hashlib
 import json
 import os
 import tempfile
+import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -102,6 +103,15 @@ def _digest(arrays: dict[str, np.ndarray]) -> str:
     return h.hexdigest()
 
 
+def _write_npz(f: BinaryIO, arrays: dict[str, np.ndarray]) -> None:
+    """An `np.load`-compatible .npz at zlib level 1: ~3x faster than savez_compressed's
+    default for ~10% larger files (frames dominate and compress poorly either way)."""
+    with zipfile.ZipFile(f, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as z:
+        for name, a in arrays.items():
+            with z.open(f"{name}.npy", "w", force_zip64=True) as out:
+                np.lib.format.write_array(out, np.asanyarray(a), allow_pickle=False)
+
+
 def relative_path(split: str, origin: str, task: str, seed: int) -> Path:
     return Path(split) / origin / task / f"{seed:09d}.npz"
 
@@ -121,7 +131,7 @@ def save_trajectory(traj: Trajectory, root: str | Path) -> Path:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, meta=np.array(json.dumps(meta)), **arrays)
+            _write_npz(f, {"meta": np.array(json.dumps(meta)), **arrays})
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)

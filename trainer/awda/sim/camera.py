@@ -43,11 +43,12 @@ class LookAtCamera:
 
 
 # THE project's third-person camera: a zoomed corner view from the front right of the
-# table (the arm enters from the left and rarely hides the objects). Framed so that the
-# box x -0.35..0.28, y 0.38..0.92, z 0..0.40 (objects, goals, TS targets and the hand at
-# its usual heights) fits inside the image; at 112 px the 4 cm puck is ~5 px wide.
+# table (the arm enters from the left and rarely hides the objects), aimed at the table
+# point (-0.205, 0.785, 0). Framed (the closest eye for this direction and fovy) so that
+# the box x -0.36..0.30, y 0.35..0.92, z 0..0.45 (objects, goals, TS targets and the hand
+# above them) lies inside |u|, |v| < 0.96; at 112 px the 4 cm puck is ~5 px wide.
 THIRD_PERSON = LookAtCamera(
-    lookat=(0.2, 0.525, 0.3), azimuth=145.0, elevation=-35.0, distance=1.18, fovy=35.0
+    lookat=(-0.205, 0.785, 0.0), azimuth=145.0, elevation=-35.0, distance=1.872, fovy=35.0
 )
 
 
