@@ -11,7 +11,7 @@ ckpt_every: 250
 model:
   trunk: conv
   trunk_channels: [32, 64, 96, 128]
-  trunk_extra: 1
+  trunk_extra: 0
   image_size: 96
   frames: 10
 data:

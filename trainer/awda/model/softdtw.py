@@ -50,9 +50,26 @@ def _valid_mask(n: int, m: int, device: torch.device) -> torch.Tensor:
     return (i >= 1) & (i <= n) & (j >= 1) & (j <= m)
 
 
+class _single_thread:
+    """The recursion is ~100 tiny ops per pass: intra-op threads only add synchronisation
+    (measured 3.5x slower with 2 threads on a busy 2-core machine), so run it on one."""
+
+    def __enter__(self) -> None:
+        self.threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+
+    def __exit__(self, *exc: object) -> None:
+        torch.set_num_threads(self.threads)
+
+
 class _SoftDTW(torch.autograd.Function):
     @staticmethod
     def forward(ctx: Any, cost: torch.Tensor, gamma: float) -> torch.Tensor:
+        with _single_thread():
+            return _SoftDTW._forward(ctx, cost, gamma)
+
+    @staticmethod
+    def _forward(ctx: Any, cost: torch.Tensor, gamma: float) -> torch.Tensor:
         b, n, m = cost.shape
         d64 = cost.detach().to(torch.float64)
         dsk = _skew(d64, _INF)  # +inf outside the grid keeps those cells at +inf
@@ -72,6 +89,11 @@ class _SoftDTW(torch.autograd.Function):
 
     @staticmethod
     def backward(ctx: Any, grad_out: torch.Tensor) -> tuple[torch.Tensor, None]:
+        with _single_thread():
+            return _SoftDTW._backward(ctx, grad_out)
+
+    @staticmethod
+    def _backward(ctx: Any, grad_out: torch.Tensor) -> tuple[torch.Tensor, None]:
         dsk, r = ctx.saved_tensors
         gamma = ctx.gamma
         rows, b, cols = r.shape

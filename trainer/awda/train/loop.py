@@ -37,6 +37,12 @@ def _own_generator(cfg: Config) -> torch.Generator:
     return torch.Generator().manual_seed(cfg.seed)
 
 
+def _one_thread(_worker: int) -> None:
+    # A loader worker runs small per-sample ops; intra-op threads there only fight the
+    # training process for the cores (10-30x slower augmentation measured on 2 busy cores).
+    torch.set_num_threads(1)
+
+
 def _loader(ds: torch.utils.data.Dataset, cfg: Config, **kw: Any) -> torch.utils.data.DataLoader:
     workers = cfg.data.num_workers
     return torch.utils.data.DataLoader(
@@ -44,6 +50,7 @@ def _loader(ds: torch.utils.data.Dataset, cfg: Config, **kw: Any) -> torch.utils
         num_workers=workers,
         persistent_workers=workers > 0,
         generator=_own_generator(cfg),
+        worker_init_fn=_one_thread,
         prefetch_factor=2 if workers else None,
         **kw,
     )
