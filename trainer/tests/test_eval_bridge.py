@@ -89,3 +89,23 @@ def test_missing_binary_is_a_recorded_fault(scene):
     b = Bridge(["/nonexistent/awda-run"], read_profile(DEFAULT_PROFILE))
     with pytest.raises(FileNotFoundError):
         b.run(scene, 0, 7, plan=_plan(scene), max_steps=5)
+
+
+def test_runtime_killed_from_outside_mid_episode(scene, monkeypatch):
+    import os
+    import signal
+
+    b = _bridge(monkeypatch)
+
+    def kill(step: int) -> None:
+        if step == 12:
+            os.kill(b.link.proc.pid, signal.SIGKILL)
+            b.link.proc.wait()
+
+    b.on_step = kill
+    try:
+        r = b.run(scene, 0, 7, plan=_plan(scene), max_steps=40)
+        assert r.fault is not None and r.fault.reason == "runtime_crash"
+        assert r.steps == 12 and b.link is None
+    finally:
+        b.drop()

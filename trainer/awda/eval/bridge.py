@@ -7,6 +7,7 @@ EpisodeEnd -> EpisodeSummary. The bridge only moves data and applies actions.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -66,8 +67,10 @@ class Bridge:
         profile: RobotProfile,
         timeouts: Timeouts = Timeouts(),
         stderr_path: Path | None = None,
+        on_step: Callable[[int], None] | None = None,
     ) -> None:
         self.argv = argv
+        self.on_step = on_step  # called before each State is sent (tests inject faults)
         self.profile = profile
         self.timeouts = timeouts
         self.stderr_path = stderr_path
@@ -154,6 +157,8 @@ class Bridge:
         out.tcp.append(_r(scene.tcp()))
         out.obj.append(_r(obs[4:7]))
         for t in range(max_steps):
+            if self.on_step is not None:
+                self.on_step(t)
             depth = wire.depth(scene.depth()) if want_depth else None
             out.depth_requests += int(want_depth)
             link.send(

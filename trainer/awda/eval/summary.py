@@ -120,7 +120,7 @@ def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> 
             _fmt(summary[m]["groups"][g]["mean"], summary[m]["groups"][g]["se"]) for m in modes
         ]
         p = PAPER.get(g) or {}
-        paper = [f"{p[k]:.2f}" if k in p else "-" for k in ("awda_full1", "t_osil", "later_best")]
+        paper = [f"{p[k]:g}" if k in p else "-" for k in ("awda_full1", "t_osil", "later_best")]
         lines.append(f"| {g} | " + " | ".join(cells + paper) + " |")
     lines += ["", CAVEAT, "", "Failure reasons:", ""]
     for m in modes:
