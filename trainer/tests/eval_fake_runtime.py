@@ -34,6 +34,8 @@ def main() -> None:
             send(m.HelloAck(PROTOCOL_VERSION, "fake", 4, 64, 64, 64))
         elif isinstance(msg, m.EpisodeStart):
             plan, target = [], 0
+        elif isinstance(msg, m.DemoFrame | m.Observation) and msg.rgb.width != 64:
+            send(m.Error(m.ErrorCode.BAD_INPUT, f"image width {msg.rgb.width}, expected 64"))
         elif isinstance(msg, m.Observation):
             plan = [np.array([0.0, 0.6, 0.2])]
             send(m.PlanReport(m.Plan((m.Waypoint((0.0, 0.6, 0.2), m.AttributeMask(0)),)), 0))

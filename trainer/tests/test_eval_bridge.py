@@ -54,9 +54,9 @@ def test_episode_runs_the_plan(scene, monkeypatch):
 
 def test_demo_episode(scene, monkeypatch):
     b = _bridge(monkeypatch)
-    demo = np.zeros((10, 64, 64, 3), np.uint8)
+    demo = np.zeros((10, 112, 112, 3), np.uint8)  # pool size; the fake refuses non-64
     try:
-        r = b.run(scene, 1, 8, demo=demo, max_steps=5)
+        r = b.run(scene, 1, 8, demo=demo, max_steps=5, model_size=64)
     finally:
         b.drop()
     assert r.fault is None and r.steps == 5 and len(r.plan) == 1

@@ -100,17 +100,19 @@ class Bridge:
         demo: np.ndarray | None = None,
         plan: tuple[m.Waypoint, ...] | None = None,
         max_steps: int = MAX_STEPS,
+        model_size: int | None = None,
     ) -> Rollout:
         """One episode in variation `seed`, from a demo [N, H, W, 3] or a given plan.
 
         A misbehaving runtime ends the episode as a failure with `fault` set; the runtime
-        is then dropped so the next episode starts a fresh one.
+        is then dropped so the next episode starts a fresh one. Images go to the runtime
+        at `model_size` (the manifest's), resized as in training.
         """
         out = Rollout()
         obs = scene.reset(seed)
         out.o1 = scene.rgb()
         try:
-            self._episode(scene, obs, episode, seed, demo, plan, max_steps, out)
+            self._episode(scene, obs, episode, seed, demo, plan, max_steps, model_size, out)
         except RuntimeFault as e:
             out.fault = e
             self.drop()
@@ -125,6 +127,7 @@ class Bridge:
         demo: np.ndarray | None,
         plan: tuple[m.Waypoint, ...] | None,
         max_steps: int,
+        model_size: int | None,
         out: Rollout,
     ) -> None:
         ack = self.connect()
@@ -145,9 +148,11 @@ class Bridge:
             )
         )
         if plan is None:
-            for i, k in enumerate(frames):
-                link.send(m.DemoFrame(index=i, rgb=wire.rgb(demo[k])))
-            link.send(m.Observation(rgb=wire.rgb(out.o1)))
+            size = model_size or out.o1.shape[0]
+            clip = wire.fit_images(demo[frames], size)
+            for i, img in enumerate(clip):
+                link.send(m.DemoFrame(index=i, rgb=wire.rgb(img)))
+            link.send(m.Observation(rgb=wire.rgb(wire.fit_images(out.o1[None], size)[0])))
         else:
             link.send(m.SetPlan(waypoints=plan))
         report = link.expect(m.PlanReport, self.timeouts.plan)

@@ -66,15 +66,26 @@ def evaluate(
     )
     if oracle:
         s = RunSettings(
-            model=None, model_id="oracle", mode="oracle", image_size=image_size, **common
+            model=None,
+            model_id="oracle",
+            mode="oracle",
+            image_size=image_size,
+            render_size=image_size,
+            **common,
         )
         runs.append((s, plan_episodes(tasks, episodes, seed, None, need_demo=False)))
     for model in models:
         model_id, size = model_settings(model)
+        specs = plan_episodes(tasks, episodes, seed, data_root, need_demo=True)
         s = RunSettings(
-            model=str(model), model_id=model_id, mode="model", image_size=size, **common
+            model=str(model),
+            model_id=model_id,
+            mode="model",
+            image_size=size,
+            render_size=_pool_frame_size(specs),
+            **common,
         )
-        runs.append((s, plan_episodes(tasks, episodes, seed, data_root, need_demo=True)))
+        runs.append((s, specs))
     t0 = time.perf_counter()
     new = 0
     for s, specs in runs:
@@ -123,6 +134,16 @@ def evaluate(
         write_index(out, rows)
     (out / "models.json").write_text(json.dumps([str(m) for m in models], indent=1) + "\n")
     return summary
+
+
+def _pool_frame_size(specs: list) -> int:
+    """The eval pool's frame size: scenes render o1 at it, as the training data did."""
+    from awda.data.storage import load_trajectory
+
+    frames = load_trajectory(specs[0].demo_path).frames
+    if frames.shape[1] != frames.shape[2]:
+        raise ValueError(f"{specs[0].demo_path}: non-square frames {frames.shape[1:3]}")
+    return int(frames.shape[1])
 
 
 def _cpus() -> int:

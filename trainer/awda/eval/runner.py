@@ -20,8 +20,9 @@ class RunSettings:
     model: str | None  # ONNX file; None = oracle mode (runtime without a model)
     model_id: str
     mode: str  # "model" | "oracle"
-    image_size: int
+    image_size: int  # what the model takes (manifest H = W)
     out: str
+    render_size: int = 112  # what the scene renders: the eval pool's frame size
     pictures: bool = True
     max_steps: int = 500
     oracle_iters: int = 200
@@ -62,7 +63,7 @@ class EpisodeRunner:
         if self.scene is None or self.scene.task != task:
             self.close_scene()
             depth = self.profile.eye_in_hand.intrinsics.width
-            self.scene = Scene(task, image_size=self.s.image_size, depth_size=depth)
+            self.scene = Scene(task, image_size=self.s.render_size, depth_size=depth)
         return self.scene
 
     def close_scene(self) -> None:
@@ -94,7 +95,13 @@ class EpisodeRunner:
 
             demo = load_trajectory(spec.demo_path).frames
         roll = self.bridge.run(
-            scene, spec.episode, spec.variation, demo=demo, plan=plan, max_steps=self.s.max_steps
+            scene,
+            spec.episode,
+            spec.variation,
+            demo=demo,
+            plan=plan,
+            max_steps=self.s.max_steps,
+            model_size=self.s.image_size,
         )
         fault = roll.fault.reason if roll.fault else None
         row: dict[str, Any] = {

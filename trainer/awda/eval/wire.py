@@ -59,3 +59,13 @@ def pick_frames(count: int, limit: int) -> np.ndarray:
     if count <= limit:
         return np.arange(count)
     return np.unique(np.round(np.linspace(0, count - 1, limit)).astype(int))
+
+
+def fit_images(frames: np.ndarray, size: int) -> np.ndarray:
+    """uint8 [N, H, W, 3] -> [N, size, size, 3] by the trainer's own antialiased resize,
+    so the model sees what it saw in training (a uniform resize leaves M unchanged)."""
+    if frames.shape[1:3] == (size, size):
+        return frames
+    from awda.train.augment import resize, to_float, to_uint8
+
+    return to_uint8(resize(to_float(frames), size))
