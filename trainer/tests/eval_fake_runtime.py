@@ -21,6 +21,7 @@ from awda.link.limits import PROTOCOL_VERSION
 def main() -> None:
     fault, _, at = os.environ.get("FAKE_FAULT", "").partition(":")
     at = int(at) if at else -1
+    size = int(os.environ.get("FAKE_SIZE", "64"))
     inp, out = FrameStream(sys.stdin.buffer), sys.stdout.buffer
 
     def send(msg: m.Message) -> None:
@@ -31,11 +32,11 @@ def main() -> None:
     target = 0
     while (msg := inp.read_message()) is not None:
         if isinstance(msg, m.Hello):
-            send(m.HelloAck(PROTOCOL_VERSION, "fake", 4, 64, 64, 64))
+            send(m.HelloAck(PROTOCOL_VERSION, "fake", 4, size, size, 64))
         elif isinstance(msg, m.EpisodeStart):
             plan, target = [], 0
-        elif isinstance(msg, m.DemoFrame | m.Observation) and msg.rgb.width != 64:
-            send(m.Error(m.ErrorCode.BAD_INPUT, f"image width {msg.rgb.width}, expected 64"))
+        elif isinstance(msg, m.DemoFrame | m.Observation) and msg.rgb.width != size:
+            send(m.Error(m.ErrorCode.BAD_INPUT, f"image width {msg.rgb.width}, not {size}"))
         elif isinstance(msg, m.Observation):
             plan = [np.array([0.0, 0.6, 0.2])]
             send(m.PlanReport(m.Plan((m.Waypoint((0.0, 0.6, 0.2), m.AttributeMask(0)),)), 0))

@@ -69,7 +69,8 @@ def test_predict_onnx_engine(inputs, tmp_path):
     assert Image.open(tmp_path / "plan.png").size == (320, 320)
 
 
-def test_predict_runtime_engine_speaks_the_protocol(inputs, tmp_path):
+def test_predict_runtime_engine_speaks_the_protocol(inputs, tmp_path, monkeypatch):
+    monkeypatch.setenv("FAKE_SIZE", "32")  # the tiny model's size; the fake refuses others
     exe = tmp_path / "awda-run-fake"
     exe.write_text(f'#!/bin/sh\nexec "{sys.executable}" "{FAKE}" "$@"\n')
     exe.chmod(exe.stat().st_mode | stat.S_IXUSR)
