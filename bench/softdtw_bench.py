@@ -35,8 +35,9 @@ def main() -> None:
     p.add_argument("--threads", type=int, default=1)
     a = p.parse_args()
     torch.set_num_threads(a.threads)
-    from awda.model.softdtw import soft_dtw
     from tslearn.metrics import SoftDTWLossPyTorch
+
+    from awda.model.softdtw import soft_dtw
 
     g = torch.Generator().manual_seed(0)
     x = torch.rand(a.batch, a.n, a.dim, generator=g)

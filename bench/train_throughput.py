@@ -74,9 +74,8 @@ def main() -> None:
     )
     print(f"data loading  {data_s:7.2f} s/batch ({b / data_s:6.1f} samples/s, one process)")
     print(f"fwd+bwd+step  {compute_s:7.2f} s/step  ({b / compute_s:6.1f} samples/s)")
-    print(
-        f"sequential    {data_s + compute_s:7.2f} s/step  ({b / (data_s + compute_s):6.1f} samples/s)"
-    )
+    seq = data_s + compute_s
+    print(f"sequential    {seq:7.2f} s/step  ({b / seq:6.1f} samples/s)")
     print(
         f"overlapped    {max(data_s, compute_s):7.2f} s/step  "
         f"({b / max(data_s, compute_s):6.1f} samples/s, data in a worker on another core)"

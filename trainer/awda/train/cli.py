@@ -49,6 +49,22 @@ def _ensure_data(cfg, args: argparse.Namespace) -> None:  # noqa: ANN001
         raise SystemExit(f"data generation failed (status {status})")
 
 
+def _mean_of_last(path: Path, k: int) -> dict[str, float]:
+    """DESIGN.md reports offline metrics as the mean over the last checkpoints."""
+    import csv
+
+    if not path.exists():
+        return {}
+    with path.open() as f:
+        rows = [r for r in csv.DictReader(f) if r["step"] != "0"][-k:]
+    if not rows:
+        return {}
+    mean = {
+        key: sum(float(r[key]) for r in rows) / len(rows) for key in ("soft_dtw", "within_10cm")
+    }
+    return {**mean, "n": float(len(rows))}
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """Resolve the config, make sure data exists, train, export."""
     from awda.train.config import load_config
@@ -66,22 +82,25 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from awda.train.loop import train
 
-    metrics = train(cfg, run_dir)
+    train(cfg, run_dir)
     if int(os.environ.get("RANK", "0")) != 0:
         return 0
     for split in ("val", "eval"):
-        if split in metrics:
-            m = metrics[split]
+        m = _mean_of_last(run_dir / f"{split}.csv", 3)
+        if m:
             note = " (monitoring only)" if split == "eval" else ""
             print(
-                f"{split}{note}: soft-DTW {m['soft_dtw']:.3f}, "
-                f"interaction point within 10 cm {m['within_10cm']:.2f}"
+                f"{split}{note}, mean of the last {int(m['n'])} validations: soft-DTW "
+                f"{m['soft_dtw']:.3f}, interaction point within 10 cm {m['within_10cm']:.2f}"
             )
     if args.no_export:
         return 0
     from awda.export.run import export_run
 
-    report = export_run(run_dir, args.export_to)
+    out = args.export_to
+    if args.make and not out:  # `make train`: the model that `make demo` and `make eval` use
+        out = f"models/metaworld-{cfg.preset}.onnx"
+    report = export_run(run_dir, out)
     print(
         f"model: {report['path']}\nmanifest: {report['path']}.manifest.json\n"
         f"export check: max |onnxruntime - torch| {report['max_abs_error']:.2g}"
@@ -118,4 +137,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--no-export", action="store_true")
     p.add_argument("--export-to", default=None, help="model path (default <run>/export/)")
+    p.add_argument(
+        "--make", action="store_true", help="`make train`: export to models/metaworld-<preset>.onnx"
+    )
     p.set_defaults(func=cmd_train)
