@@ -63,3 +63,9 @@ def test_eye_in_hand_depth_locates_the_puck(scene) -> None:
     assert len(obj) > 10
     assert np.linalg.norm(obj[:, :2].mean(0) - puck[:2]) < 0.01
     assert abs(table) < 0.02  # the table top is at z ~ 0
+
+
+def test_scene_camera_is_the_project_camera(scene) -> None:
+    spec = cam.THIRD_PERSON
+    want = cam.camera_matrix(spec.position(), spec.rotation(), spec.fovy, 112, 112)
+    np.testing.assert_allclose(scene.camera_matrix, want, atol=1e-9)

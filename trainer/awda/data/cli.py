@@ -153,7 +153,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     c.add_argument("root")
     c.set_defaults(func=cmd_check)
 
-    r = sub.add_parser("remine", help="recompute mined attributes with the config's mining settings")
+    r = sub.add_parser("remine", help="recompute mined attributes with the config's settings")
     r.add_argument("root")
     r.add_argument("--config", default=None)
     r.add_argument("--preset", default="cpu")
