@@ -85,3 +85,13 @@ def test_failure_reasons():
     assert failure_reason(False, np.tile(_ref(False).tcp[-1], (5, 1)), obj, _ref(False)) == (
         "ran_out_of_steps"
     )
+
+
+def test_repeated_episodes_count_once(tmp_path):
+    from awda.eval.results import unique_rows
+
+    path = tmp_path / "episodes.jsonl"
+    for ok in (True, False):
+        append_row(path, _row("a", "t", 0, ok))
+    rows = unique_rows(path)
+    assert len(rows) == 1 and rows[0]["success"] is True

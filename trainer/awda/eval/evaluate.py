@@ -76,6 +76,9 @@ def evaluate(
         runs.append((s, plan_episodes(tasks, episodes, seed, None, need_demo=False)))
     for model in models:
         model_id, size = model_settings(model)
+        if any(r.model_id == model_id for r, _ in runs):
+            log(f"{model}: model {model_id} is already in this evaluation; skipped")
+            continue
         specs = plan_episodes(tasks, episodes, seed, data_root, need_demo=True)
         s = RunSettings(
             model=str(model),
@@ -111,7 +114,7 @@ def evaluate(
     keep = {(s.model_id, s.mode) for s, _ in runs}
     rows = [
         r
-        for r in results.read_rows(path)
+        for r in results.unique_rows(path)
         if (r["model"], r["mode"]) in keep and r["task"] in tasks and r["episode"] < episodes
     ]
     meta = {

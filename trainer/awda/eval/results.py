@@ -38,6 +38,16 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def unique_rows(path: Path) -> list[dict[str, Any]]:
+    """Rows with the first of any repeated episode key kept."""
+    seen, rows = set(), []
+    for r in read_rows(path):
+        if episode_key(r) not in seen:
+            seen.add(episode_key(r))
+            rows.append(r)
+    return rows
+
+
 def done_keys(path: Path) -> set[tuple[str, str, str, int]]:
     return {episode_key(r) for r in read_rows(path)}
 
