@@ -25,7 +25,7 @@ def fake_runtime(tmp_path: Path) -> str:
     return str(exe)
 
 
-def _eval(out: Path, runtime: str, episodes: int) -> dict:
+def _eval(out: Path, runtime: str, episodes: int, video_every: int = 0) -> dict:
     return evaluate(
         models=[],
         oracle=True,
@@ -42,6 +42,7 @@ def _eval(out: Path, runtime: str, episodes: int) -> dict:
         oracle_iters=10,
         timeouts={"step": 3.0},
         log=lambda _s: None,
+        video_every=video_every,
     )
 
 
@@ -58,7 +59,7 @@ def test_loop_results_resume_summary_pictures(tmp_path, fake_runtime, monkeypatc
     assert summary["oracle"]["tasks"]["button-press-v3"]["episodes"] == 1
 
     monkeypatch.setenv("FAKE_FAULT", "")
-    summary = _eval(out, fake_runtime, 2)  # resumes: only episode 1 runs
+    summary = _eval(out, fake_runtime, 2, video_every=10)  # resumes: only episode 1 runs
     rows = read_rows(out / "episodes.jsonl")
     assert [x["episode"] for x in rows] == [0, 1]
     assert rows[1]["failure"] in ("ran_out_of_steps", "target_not_reached", None)
@@ -67,4 +68,6 @@ def test_loop_results_resume_summary_pictures(tmp_path, fake_runtime, monkeypatc
     assert data["summary"]["oracle"]["episodes"] == 2
     md = (out / "summary.md").read_text()
     assert "button-press-v3" in md and "0.48" in md and "v2" in md
-    assert "[png]" in (out / "pictures" / "index.md").read_text()
+    index = (out / "pictures" / "index.md").read_text()
+    assert "[png]" in index and "[gif]" in index and (out / rows[1]["video"]).exists()
+    assert "video" not in rows[0]

@@ -46,6 +46,7 @@ class Rollout:
     summary: dict | None = None
     fault: RuntimeFault | None = None
     o1: np.ndarray | None = None
+    frames: list[np.ndarray] = field(default_factory=list)  # every k-th step, for a video
 
     def add_command(self, step: int, cmd: m.Command) -> None:
         status = type(cmd.status).__name__
@@ -101,6 +102,7 @@ class Bridge:
         plan: tuple[m.Waypoint, ...] | None = None,
         max_steps: int = MAX_STEPS,
         model_size: int | None = None,
+        frame_every: int = 0,
     ) -> Rollout:
         """One episode in variation `seed`, from a demo [N, H, W, 3] or a given plan.
 
@@ -111,6 +113,7 @@ class Bridge:
         out = Rollout()
         obs = scene.reset(seed)
         out.o1 = scene.rgb()
+        self.frame_every = frame_every
         try:
             self._episode(scene, obs, episode, seed, demo, plan, max_steps, model_size, out)
         except RuntimeFault as e:
@@ -185,6 +188,8 @@ class Bridge:
             out.tcp.append(_r(scene.tcp()))
             out.obj.append(_r(obs[4:7]))
             want_depth = bool(cmd.want_depth)
+            if self.frame_every and out.steps % self.frame_every == 0:
+                out.frames.append(scene.rgb())
             if info.get("success"):
                 out.success = True
                 break

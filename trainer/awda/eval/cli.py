@@ -56,6 +56,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         runtime=str(find_runtime(args.runtime)),
         profile=args.profile or str(DEFAULT_PROFILE),
         pictures=not args.no_pictures,
+        video_every=args.video_every,
         max_steps=args.max_steps,
     )
     print((out / "summary.md").read_text())
@@ -108,6 +109,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--profile", default=None, help="robot profile TOML")
     e.add_argument("--max-steps", type=int, default=500)
     e.add_argument("--no-pictures", action="store_true")
+    e.add_argument(
+        "--video-every",
+        type=int,
+        default=0,
+        help="also write a GIF per episode from every k-th step (0: none)",
+    )
     e.set_defaults(func=cmd_eval)
 
     p = subparsers.add_parser("predict", help="one demo video + one scene image -> a plan")

@@ -47,6 +47,7 @@ def evaluate(
     image_size: int = 112,
     timeouts: dict[str, float] | None = None,
     oracle_iters: int = 200,
+    video_every: int = 0,
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Evaluate each model (and/or the oracle) on `tasks`; returns the summary."""
@@ -63,6 +64,7 @@ def evaluate(
         max_steps=max_steps,
         timeouts=timeouts or {},
         oracle_iters=oracle_iters,
+        video_every=video_every,
     )
     if oracle:
         s = RunSettings(

@@ -51,6 +51,7 @@ class RuntimeLink:
 
     def __init__(self, argv: list[str], stderr_path: Path | None = None) -> None:
         self.argv = argv
+        self.stderr_path = stderr_path
         self._err = open(stderr_path, "ab") if stderr_path else subprocess.DEVNULL  # noqa: SIM115
         self.proc = subprocess.Popen(
             argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._err, bufsize=0
@@ -112,7 +113,14 @@ class RuntimeLink:
             code = self.proc.wait(timeout=2.0)
         except subprocess.TimeoutExpired:
             return "process still running"
-        return f"exit status {code}"
+        return f"exit status {code}{self._stderr_tail()}"
+
+    def _stderr_tail(self, limit: int = 300) -> str:
+        """The end of the runtime's stderr log, to say why it died."""
+        if self.stderr_path is None or not Path(self.stderr_path).exists():
+            return ""
+        tail = Path(self.stderr_path).read_bytes()[-limit:].decode(errors="replace").strip()
+        return f"; stderr: ...{tail}" if tail else ""
 
     @property
     def alive(self) -> bool:

@@ -75,6 +75,13 @@ def episode_picture(
     pic.save(path)
 
 
+def write_gif(path: Path, frames: list[np.ndarray], fps: float = 10.0) -> None:
+    """An animated GIF of the episode (third-person view)."""
+    imgs = [Image.fromarray(f) for f in frames]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    imgs[0].save(path, save_all=True, append_images=imgs[1:], duration=int(1000 / fps), loop=0)
+
+
 def write_index(out: Path, rows: list[dict[str, Any]]) -> Path:
     """pictures/index.md: one line per episode linking its picture."""
     lines = [
@@ -90,7 +97,9 @@ def write_index(out: Path, rows: list[dict[str, Any]]) -> Path:
         verdict = "success" if r["success"] else r.get("failure") or "fail"
         lines.append(
             f"| {r['model']} | {r['mode']} | {r['task']} | {r['episode']} | {verdict} "
-            f"| [png]({rel}) |"
+            f"| [png]({rel})"
+            + (f" [gif]({rel.with_suffix('.gif')})" if r.get("video") else "")
+            + " |"
         )
     path = out / "pictures" / "index.md"
     path.parent.mkdir(parents=True, exist_ok=True)

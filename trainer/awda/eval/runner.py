@@ -26,6 +26,7 @@ class RunSettings:
     pictures: bool = True
     max_steps: int = 500
     oracle_iters: int = 200
+    video_every: int = 0  # > 0: a GIF of every k-th step beside each picture
     timeouts: dict[str, float] = field(default_factory=dict)
 
     def argv(self) -> list[str]:
@@ -102,6 +103,7 @@ class EpisodeRunner:
             plan=plan,
             max_steps=self.s.max_steps,
             model_size=self.s.image_size,
+            frame_every=self.s.video_every,
         )
         fault = roll.fault.reason if roll.fault else None
         row: dict[str, Any] = {
@@ -133,6 +135,12 @@ class EpisodeRunner:
                 path, demo, roll.o1, scene.rgb(), roll.plan, scene.camera_matrix, title=_title(row)
             )
             row["picture"] = str(path.relative_to(self.s.out))
+            if roll.frames:
+                from awda.eval.pictures import write_gif
+
+                gif = path.with_suffix(".gif")
+                write_gif(gif, [roll.o1, *roll.frames])
+                row["video"] = str(gif.relative_to(self.s.out))
         return row
 
 
