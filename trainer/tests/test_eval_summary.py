@@ -45,7 +45,9 @@ def test_errors_over_episodes_then_over_checkpoints():
     assert s["error_over"] == "checkpoints"
     bp = s["tasks"]["button-press-v3"]
     assert bp["mean"] == 0.75 and math.isclose(bp["se"], 0.25)
-    assert "easy" in to_markdown(summarise(rows))
+    assert s["per_checkpoint"]["b"]["easy"] == 1.0
+    md = to_markdown(summarise(rows))
+    assert "easy" in md and "per checkpoint" in md
 
 
 def test_results_file_appends_resumes_and_survives_a_torn_line(tmp_path):

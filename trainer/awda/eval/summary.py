@@ -83,6 +83,10 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
                 vals = [_group_over_episodes(succ[m], members)[0] for m in models]
                 mu, se = mean_se([v for v in vals if not math.isnan(v)])
             entry["groups"][g] = {"mean": mu, "se": se, "paper": PAPER.get(g)}
+        entry["per_checkpoint"] = {
+            m: {g: _group_over_episodes(succ[m], members)[0] for g, members in GROUPS.items()}
+            for m in models
+        }
         entry["failures"] = dict(Counter(r["failure"] or "success" for r in rs))
         entry["episodes"] = len(rs)
         steps = [r["steps"] for r in rs if r["success"]]
@@ -122,6 +126,19 @@ def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> 
         p = PAPER.get(g) or {}
         paper = [f"{p[k]:g}" if k in p else "-" for k in ("awda_full1", "t_osil", "later_best")]
         lines.append(f"| {g} | " + " | ".join(cells + paper) + " |")
+    for m in modes:
+        per = summary[m].get("per_checkpoint", {})
+        if len(per) > 1:
+            lines += [
+                "",
+                f"{m}, per checkpoint:",
+                "",
+                "| checkpoint | " + " | ".join(GROUPS) + " |",
+                "|---|" + "---|" * len(GROUPS),
+            ]
+            for ck, groups in per.items():
+                cells = ["n/a" if math.isnan(v) else f"{v:.2f}" for v in groups.values()]
+                lines.append(f"| {ck} | " + " | ".join(cells) + " |")
     lines += ["", CAVEAT, "", "Failure reasons:", ""]
     for m in modes:
         f = summary[m]["failures"]
