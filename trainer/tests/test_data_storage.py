@@ -99,3 +99,13 @@ def test_store_lists_and_loads_lazily(tmp_path: Path) -> None:
     assert store.load(store.entries(origin="synth")[0]).origin == "synth"
     with pytest.raises(FileNotFoundError):
         TrajectoryStore(tmp_path / "missing")
+
+
+def test_store_refuses_a_leaked_heldout_task(tmp_path: Path) -> None:
+    from awda.data.splits import SplitViolation
+
+    save_trajectory(make_traj("button-press-v3", 1, split="eval"), tmp_path)
+    assert len(TrajectoryStore(tmp_path)) == 1  # the eval pool may hold it
+    save_trajectory(make_traj("button-press-v3", 2, split="train"), tmp_path)
+    with pytest.raises(SplitViolation, match="button-press-v3"):
+        TrajectoryStore(tmp_path)

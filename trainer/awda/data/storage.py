@@ -19,6 +19,8 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
+from awda.data.splits import HELDOUT_TASKS, SplitViolation
+
 FORMAT_VERSION = 1
 ATTRIBUTE_NAMES = ["object_in_gripper"]
 
@@ -184,6 +186,13 @@ class TrajectoryStore:
         if not self.root.is_dir():
             raise FileNotFoundError(f"no data set at {self.root}")
         self._entries = sorted(self._scan(), key=lambda e: (e.split, e.origin, e.task, e.seed))
+        # A held-out task anywhere but the eval pool's expert demos is a leak: refuse the
+        # whole root rather than let a trainer read it (files copied in by hand included).
+        leaks = [e for e in self._entries if e.task in HELDOUT_TASKS
+                 and (e.split, e.origin) != ("eval", "expert")]
+        if leaks:
+            raise SplitViolation(f"{self.root}: held-out task outside the eval pool: "
+                                 f"{', '.join(str(e.path) for e in leaks[:5])}")
 
     def _scan(self) -> Iterator[Entry]:
         for path in self.root.glob("*/*/*/*.npz"):
