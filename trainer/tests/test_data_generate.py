@@ -94,3 +94,21 @@ def test_cli_check_and_viz(root: Path, tmp_path: Path) -> None:
     assert args.func(args) == 0
     sheets = sorted((tmp_path / "v").glob("*.png"))
     assert len(sheets) == 4
+
+
+def test_a_raising_attempt_fails_only_itself(tmp_path: Path, cfg, monkeypatch) -> None:
+    real = generate.make_trajectory
+
+    def flaky(scene, job, seed, cfg_, prov):  # noqa: ANN001, ANN202
+        if seed % 10**8 < 10**6:  # retry 0 of every slot
+            raise RuntimeError("simulated MuJoCo fault")
+        return real(scene, job, seed, cfg_, prov)
+
+    monkeypatch.setattr(generate, "make_trajectory", flaky)
+    worker = generate.Worker(str(tmp_path), cfg)
+    try:
+        (res,) = worker.run_job(generate.Job("train", "synth", "reach-v3", (0,)))
+    finally:
+        worker.close()
+    assert res.seed == 10**8 + 10**6 and res.attempts == 2
+    assert "simulated MuJoCo fault" in res.error

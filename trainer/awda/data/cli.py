@@ -78,17 +78,21 @@ def cmd_metaworld(args: argparse.Namespace) -> int:
     results = gen.generate(jobs, out, cfg, workers=args.workers)
     made = [r for r in results if r.seed is not None and not r.skipped]
     failed = [r for r in results if r.seed is None]
+    errors = [f"{r.split}/{r.origin}/{r.task}#{r.slot}: {r.error}" for r in results if r.error]
     summary = {
         "shard": f"{shard_i}/{shard_n}", "generated": len(made),
         "skipped_existing": sum(r.skipped for r in results), "failed_slots": len(failed),
         "failed": [f"{r.split}/{r.origin}/{r.task}#{r.slot}" for r in failed],
+        "errors": errors,
         "provenance": gen.provenance(cfg),
     }
     logs = out / "_logs"
     logs.mkdir(parents=True, exist_ok=True)
     (logs / f"shard-{shard_i}-of-{shard_n}.json").write_text(json.dumps(summary, indent=1))
+    for line in errors[:10]:
+        print(f"error: {line}")
     print(f"{len(made)} generated, {summary['skipped_existing']} already there, "
-          f"{len(failed)} slots failed -> {out}")
+          f"{len(failed)} slots failed, {len(errors)} attempts raised -> {out}")
     return 1 if failed else 0
 
 
@@ -98,7 +102,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     from awda.data import splits
     from awda.data.storage import CorruptTrajectoryError, TrajectoryStore
 
-    store = TrajectoryStore(args.root)
+    try:
+        store = TrajectoryStore(args.root)
+    except (FileNotFoundError, splits.SplitViolation) as err:
+        print(f"BAD {err}")
+        return 1
     bad = 0
     counts: Counter = Counter()
     grasped: Counter = Counter()

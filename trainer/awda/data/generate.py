@@ -48,6 +48,7 @@ class SlotResult:
     attempts: int = 0
     seconds: float = 0.0  # wall clock
     cpu_seconds: float = 0.0  # this process's CPU time: the cost on a dedicated core
+    error: str | None = None  # the last exception an attempt raised (it counts as failed)
 
 
 def plan_jobs(
@@ -162,7 +163,7 @@ class Worker:
         self.scene = None
         self.prov = provenance(cfg)
 
-    def _scene(self, task: str):
+    def _scene(self, task: str) -> Scene:
         from awda.sim.env import Scene
 
         if self.scene is None or self.scene.task != task:
@@ -170,6 +171,13 @@ class Worker:
                 self.scene.close()
             self.scene = Scene(task, image_size=self.cfg.image_size, depth_size=0)
         return self.scene
+
+    def _fresh_scene(self, task: str) -> Scene:
+        """Drop a scene whose simulator state may be broken and build it again."""
+        if self.scene is not None:
+            self.scene.close()
+            self.scene = None
+        return self._scene(task)
 
     def run_job(self, job: Job) -> list[SlotResult]:
         splits.check_allowed(job.task, job.split, job.origin)  # again, in case of direct use
@@ -184,21 +192,28 @@ class Worker:
                 continue
             scene = self._scene(job.task)
             result = SlotResult(job.task, job.split, job.origin, slot, None)
+            error = None
             for retry in range(self.cfg.max_retries):
                 seed = splits.variation_seed(job.split, job.origin, slot, retry)
-                traj = make_trajectory(scene, job, seed, self.cfg, self.prov)
+                try:
+                    traj = make_trajectory(scene, job, seed, self.cfg, self.prov)
+                except Exception as e:  # a simulator fault fails this attempt, not the run
+                    error = f"seed {seed}: {type(e).__name__}: {e}"
+                    scene = self._fresh_scene(job.task)
+                    continue
                 if traj is not None:
                     save_trajectory(traj, self.root)
                     result = SlotResult(
                         job.task, job.split, job.origin, slot, seed, steps=traj.num_steps,
                         grasped=bool(traj.attributes.any()), attempts=retry + 1,
                         seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
+                        error=error,
                     )
                     break
             else:
                 result = SlotResult(job.task, job.split, job.origin, slot, None,
                                     attempts=self.cfg.max_retries, seconds=time.perf_counter() - t0,
-                                    cpu_seconds=time.process_time() - c0)
+                                    cpu_seconds=time.process_time() - c0, error=error)
             out.append(result)
         return out
 
