@@ -44,6 +44,7 @@ def test_quick_run_learns_and_exports(data: Path, tmp_path: Path) -> None:
     assert {"loss", "data_s", "compute_s", "samples_per_s"} <= set(
         _rows(tmp_path / "run" / "train.csv")[0]
     )
+    assert (tmp_path / "run" / "pictures" / f"val_{cfg.steps:08d}.png").exists()
     report = export_run(tmp_path / "run")
     assert report["max_abs_error"] <= 1e-4 and report["real_inputs"] == 2
 

@@ -6,11 +6,12 @@ import numpy as np
 import pytest
 import torch
 
-from awda.data.storage import TrajectoryStore
+from awda.data.splits import HELDOUT_TASKS
+from awda.data.storage import TrajectoryStore, save_trajectory
 from awda.train.adm import asymmetric_demo_mixup
 from awda.train.config import load_config
 from awda.train.samples import TS_HEAD, FixedPairs, TrainPairs, bracket_indices
-from awda.train.synthetic import write_dataset
+from awda.train.synthetic import make_trajectory, write_dataset
 
 
 @pytest.fixture(scope="module")
@@ -104,3 +105,12 @@ def test_presets_exist_with_paper_settings() -> None:
     cpu = load_config("cpu")
     assert cpu.model.trunk == "conv" and 96 <= cpu.model.image_size <= 112
     assert load_config("quick").loss.attr_weight == 0.2
+
+
+def test_heldout_task_in_training_data_is_refused(tmp_path) -> None:
+    root = write_dataset(tmp_path, tasks=1, train=2, val=0, synth=0)
+    leak = make_trajectory(0, 99, "train")
+    leak.task = HELDOUT_TASKS[0]
+    save_trajectory(leak, root)
+    with pytest.raises(ValueError, match="held-out"):
+        TrainPairs(TrajectoryStore(root), load_config("quick").resolved())

@@ -147,7 +147,8 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
             metrics["train"], t_data, t_step = row, 0.0, 0.0
         if logger and (step % cfg.val_every == 0 or step == cfg.steps):
             for split, loader in val.items():
-                metrics[split] = evaluate(model, loader, cfg.loss, dist.device)
+                picture = run_dir / "pictures" / f"{split}_{step:08d}.png"
+                metrics[split] = evaluate(model, loader, cfg.loss, dist.device, picture)
                 logger.log(split, step, metrics[split])
             bar.write(
                 f"step {step}: "

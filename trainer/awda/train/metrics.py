@@ -2,37 +2,52 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import torch
 
 from awda.model.net import WaypointNet, select_head
 from awda.model.waypoints import SETS
+from awda.train.config import LossConfig
 from awda.train.loss import to_robot_frame, waypoint_loss
 
 THRESHOLD = 0.1  # the attribute is on above this raw value
 WITHIN = 0.10  # metres
 
 
-def predicted_interaction(points: torch.Tensor) -> torch.Tensor:
-    """5-set (x, y, z, a...) [B, 5, 3 + k] -> the waypoint where attribute 0 first turns
-    on, else the last waypoint: [B, 3]."""
-    on = points[..., 3] > THRESHOLD if points.shape[-1] > 3 else torch.zeros_like(points[..., 0])
-    first = torch.where(
-        on.any(1), on.float().argmax(1), torch.full_like(on[:, 0], 4, dtype=torch.long)
-    )
-    return points[torch.arange(points.shape[0]), first, :3]
+def predicted_interaction(points: torch.Tensor, before_on: bool = False) -> torch.Tensor:
+    """5-set (x, y, z, a...) [B, 5, 3 + k] -> [B, 3]: the waypoint where attribute 0 first
+    turns on (DESIGN.md), else the last waypoint.
+
+    `before_on` takes the waypoint before the first "on" one instead: interpolated points
+    carry their segment's *end* attribute, so a perfect plan puts the grasp there and the
+    first "on" waypoint part-way up the lift (docs/BENCHMARKS.md, oracle plans).
+    """
+    b, k = points.shape[:2]
+    if points.shape[-1] > 3:
+        on = points[..., 3] > THRESHOLD
+    else:
+        on = torch.zeros(b, k, dtype=torch.bool, device=points.device)
+    first = on.float().argmax(1)
+    if before_on:
+        first = (first - 1).clamp(min=0)
+    idx = torch.where(on.any(1), first, torch.full_like(first, k - 1))
+    return points[torch.arange(b, device=points.device), idx, :3]
 
 
 @torch.no_grad()
 def evaluate(
     model: WaypointNet,
     loader: torch.utils.data.DataLoader,
-    loss_cfg,  # noqa: ANN001
+    loss_cfg: LossConfig,
     device: torch.device,
+    picture: Path | None = None,
 ) -> dict[str, float]:
-    """Mean soft-DTW loss, interaction-point hit rate and median error over `loader`."""
+    """Mean soft-DTW, interaction-point hit rates and median error over `loader`; with
+    `picture`, the first batch's predictions are drawn into that PNG."""
     was_training = model.training
     model.eval()
-    losses, errors = [], []
+    losses, errors, errors_before = [], [], []
     for batch in loader:
         batch = {k: v.to(device) for k, v in batch.items()}
         out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0)
@@ -40,15 +55,23 @@ def evaluate(
         loss, _ = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], loss_cfg)
         losses.append(loss.item() * len(pred))
         a, b = SETS[-1]
-        got = predicted_interaction(to_robot_frame(pred[:, a:b], batch["camera"]))
-        errors.append((got - batch["interaction"]).norm(dim=-1).cpu())
+        pts = to_robot_frame(pred[:, a:b], batch["camera"])
+        errors.append((predicted_interaction(pts) - batch["interaction"]).norm(dim=-1).cpu())
+        near = predicted_interaction(pts, before_on=True) - batch["interaction"]
+        errors_before.append(near.norm(dim=-1).cpu())
+        if picture is not None:
+            from awda.train.pictures import save_grid
+
+            save_grid(picture, {k: v.cpu() for k, v in batch.items()}, pred.cpu())
+            picture = None
     model.train(was_training)
     if not errors:
         return {}
-    err = torch.cat(errors)
+    err, err_before = torch.cat(errors), torch.cat(errors_before)
     return {
         "soft_dtw": sum(losses) / len(err),
         "within_10cm": (err < WITHIN).float().mean().item(),
         "median_error_m": err.median().item(),
+        "within_10cm_before_on": (err_before < WITHIN).float().mean().item(),
         "samples": float(len(err)),
     }

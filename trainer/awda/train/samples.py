@@ -101,8 +101,10 @@ class TrainPairs(torch.utils.data.Dataset):
         for e in store.entries(split="train", origin="expert"):
             by_task.setdefault(e.task, []).append(e)
         self.tasks = {t: es for t, es in sorted(by_task.items()) if len(es) >= 2}
-        self.synth = store.entries(split="train", origin="synth") if cfg.data.use_ts else []
-        leaked = (set(self.tasks) | {e.task for e in self.synth}) & set(HELDOUT_TASKS)
+        synth = store.entries(split="train", origin="synth")
+        self.synth = synth if cfg.data.use_ts else []
+        # every listed file counts, even one that is never drawn
+        leaked = (set(by_task) | {e.task for e in synth}) & set(HELDOUT_TASKS)
         if leaked:
             raise ValueError(f"held-out tasks in the training data: {sorted(leaked)}")
         if not self.tasks:
