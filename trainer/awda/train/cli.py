@@ -45,7 +45,7 @@ def _ensure_data(cfg, args: argparse.Namespace) -> None:  # noqa: ANN001
             str(args.workers),
         ]
     )
-    if status not in (0, None) and not _has_training_data(root):
+    if not _has_training_data(root):  # a few failed slots (status 1) are fine
         raise SystemExit(f"data generation failed (status {status})")
 
 

@@ -1,0 +1,44 @@
+"""`awda train`'s end-to-end plumbing: registered sub-commands, data generation if missing."""
+
+from __future__ import annotations
+
+import pytest
+
+import awda.cli
+from awda.cli import build_parser
+from awda.train import cli as train_cli
+from awda.train.config import load_config
+
+
+def test_subcommands_are_registered() -> None:
+    args = build_parser().parse_args(["train", "--preset", "quick", "--make"])
+    assert args.func is train_cli.cmd_train and args.make
+    args = build_parser().parse_args(["export", "--run", "runs/x"])
+    assert args.run == "runs/x"
+
+
+def test_missing_data_is_generated_with_the_presets_data_preset(tmp_path, monkeypatch) -> None:
+    calls = []
+    monkeypatch.setattr(awda.cli, "main", lambda argv: calls.append(argv) or 0)
+    cfg = load_config("cpu", [f"data.root={tmp_path / 'none'}"]).resolved()
+    args = build_parser().parse_args(["train", "--preset", "cpu"])
+    with pytest.raises(SystemExit, match="generation failed"):
+        train_cli._ensure_data(cfg, args)  # the stub wrote nothing
+    (argv,) = calls
+    assert argv[:2] == ["data", "metaworld"] and argv[argv.index("--preset") + 1] == "cpu"
+    assert argv[argv.index("--split") + 1] == "all"
+    assert argv[argv.index("--out") + 1] == str(tmp_path / "none")
+
+
+def test_no_generate_refuses_without_data(tmp_path) -> None:
+    cfg = load_config("quick", [f"data.root={tmp_path}"]).resolved()
+    args = build_parser().parse_args(["train", "--preset", "quick", "--no-generate"])
+    with pytest.raises(SystemExit, match="no training data"):
+        train_cli._ensure_data(cfg, args)
+
+
+def test_synthetic_flag_writes_a_data_set(tmp_path) -> None:
+    cfg = load_config("quick", [f"data.root={tmp_path / 'syn'}"]).resolved()
+    args = build_parser().parse_args(["train", "--preset", "quick", "--synthetic"])
+    train_cli._ensure_data(cfg, args)
+    assert train_cli._has_training_data(tmp_path / "syn")
