@@ -52,7 +52,9 @@ def test_eye_in_hand_depth_locates_the_puck(scene) -> None:
     puck = scene.data.body("obj").xpos.copy()
     for _ in range(60):  # hover 12 cm above the puck, as the grasp primitive would
         scene.env.step(line_action(scene.tcp(), puck + [0, 0, 0.12], 10.0))
+    before = scene.rgb()
     view = scene.depth()
+    np.testing.assert_array_equal(scene.rgb(), before)  # two renderers, one env: no mix-up
     assert view.depth.shape == (64, 64) and view.depth.dtype == np.float32
     np.testing.assert_allclose(view.rotation.T @ view.rotation, np.eye(3), atol=1e-9)
     assert view.rotation[2, 2] < -0.9  # z (forward) looks down
