@@ -93,6 +93,14 @@ def test_pick_place_expert_grasps(seed: int) -> None:
     assert arr["tcp"][on[0], 2] < 0.06
 
 
+def test_thin_stick_grasp_is_labelled() -> None:
+    """The thinnest object held apart from the peg: must clear the closed-on-nothing bar."""
+    arr = _expert("stick-push-v3", 0)
+    attr = mine_object_in_gripper(arr["gripper"], arr["action"])
+    assert attr.sum() > 10
+    assert arr["gripper"][attr.astype(bool)].min() > MiningParams().closed_on_nothing
+
+
 def test_button_press_expert_never_grasps() -> None:
     arr = _expert("button-press-v3", 0)
     assert arr["success"][-1]
