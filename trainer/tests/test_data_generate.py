@@ -112,3 +112,9 @@ def test_a_raising_attempt_fails_only_itself(tmp_path: Path, cfg, monkeypatch) -
         worker.close()
     assert res.seed == 10**8 + 10**6 and res.attempts == 2
     assert "simulated MuJoCo fault" in res.error
+
+
+def test_ts_paths_differ_between_tasks(root: Path) -> None:
+    store = TrajectoryStore(root)
+    paths = [store.load(e).provenance["rollout"]["targets"] for e in store.entries(origin="synth")]
+    assert len(paths) == 2 and paths[0] != paths[1]  # same slot, two tasks

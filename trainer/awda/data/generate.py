@@ -116,9 +116,13 @@ def _expert_rollout(scene: Scene, task: str, seed: int, cfg: DataConfig) -> tupl
 
 
 def _synth_rollout(scene: Scene, seed: int, cfg: DataConfig) -> tuple:
+    import zlib
+
     from awda.data import rollout, synth
 
-    rng = np.random.default_rng([seed, 0x75])  # TS path drawn from the scene's seed
+    # The TS path comes from the scene's seed and the task (else slot i would follow the
+    # same path in all 45 tasks); crc32 is stable across processes, unlike hash().
+    rng = np.random.default_rng([seed, zlib.crc32(scene.task.encode()), 0x75])
     ctrl = synth.WaypointController(synth.sample_targets(rng, cfg.synth), cfg.synth)
     rec = rollout.run(scene, seed, ctrl, max_steps=cfg.synth.max_steps,
                       stop=lambda r: ctrl.advance(r.tcp[-1].astype(np.float64)))

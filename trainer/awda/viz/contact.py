@@ -3,7 +3,8 @@
 The tool-centre-point path of every step is projected with the trajectory's own camera
 matrix M, so a sheet checks frames, M and labels at once: the path must run through the
 fingertips, and the "object in gripper" segments (orange) must start where the jaws
-close on the object. Free motion is cyan; the dot marks the state a frame shows.
+close on the object. Free motion is cyan; the dot marks the state a frame shows;
+magenta crosses are a TS trajectory's targets.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from awda.sim.camera import project, uv_to_pixel
 
 FREE = (0, 230, 255)
 GRASP = (255, 140, 0)
+TARGET = (255, 60, 200)  # TS targets (magenta crosses)
 LABEL_H = 14
 
 
@@ -38,6 +40,12 @@ def draw_frame(traj: Trajectory, index: int, scale: int) -> Image.Image:
     for t in range(len(px) - 1):
         colour = GRASP if attr[t + 1] else FREE
         draw.line([tuple(px[t]), tuple(px[t + 1])], fill=colour, width=max(1, scale // 2))
+    targets = traj.provenance.get("rollout", {}).get("targets") or []
+    if len(targets):
+        for x, y in uv_to_pixel(project(traj.camera, np.asarray(targets))[:, :2], w, h) * scale:
+            r = 2 * scale
+            draw.line([(x - r, y - r), (x + r, y + r)], fill=TARGET, width=1)
+            draw.line([(x - r, y + r), (x + r, y - r)], fill=TARGET, width=1)
     step = int(traj.frame_steps[index])
     x, y = px[step]
     r = 2 * scale
