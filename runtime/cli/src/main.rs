@@ -1,0 +1,201 @@
+//! `awda-run`: the runtime binary. See `awda-run --help`.
+
+use awda_infer::{convert_to_nnef, LoadOptions, Model};
+use awda_run::bench::{self, BenchOptions};
+use awda_run::profile::load_profile;
+use awda_run::record::{Header, Recorder};
+use awda_run::serve::{End, Link};
+use awda_run::session::Session;
+use awda_run::{error, info, log};
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+mod args;
+use args::{LinkArg, USAGE};
+
+/// Where the profile is when `--profile` is not given.
+const DEFAULT_PROFILE: &str = "profiles/metaworld-sawyer.toml";
+
+fn main() -> ExitCode {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    let a = match args::parse(&argv) {
+        Ok(a) => a,
+        Err(e) if e.is_empty() => {
+            println!("{USAGE}");
+            return ExitCode::SUCCESS;
+        }
+        Err(e) => {
+            eprintln!("awda-run: {e}\n{USAGE}");
+            return ExitCode::from(2);
+        }
+    };
+    log::set_level(a.level);
+    let result = match a.command.as_deref() {
+        None => serve(&a),
+        Some("replay") => replay(&a),
+        Some("bench") => run_bench(&a),
+        Some("convert") => convert(&a),
+        Some(other) => Err(format!("unknown command {other}")),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            error!("{e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn profile_path(a: &args::Args) -> PathBuf {
+    a.profile
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_PROFILE))
+}
+
+fn load_model(path: &Path, threads: usize) -> Result<Model, String> {
+    let started = Instant::now();
+    let m = Model::load(path, LoadOptions { threads }).map_err(|e| e.to_string())?;
+    let mf = m.manifest();
+    info!(
+        "model `{}` ({}): T {} at {}x{}, attributes {:?}, loaded in {:.0} ms",
+        mf.model_id,
+        path.display(),
+        mf.frames,
+        mf.width,
+        mf.height,
+        mf.attributes.iter().map(|s| s.as_str()).collect::<Vec<_>>(),
+        started.elapsed().as_secs_f64() * 1e3
+    );
+    Ok(m)
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), KiB.
+fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    line.split_whitespace().nth(1)?.parse().ok()
+}
+
+fn serve(a: &args::Args) -> Result<ExitCode, String> {
+    let path = profile_path(a);
+    let (profile, profile_text) = load_profile(&path)?;
+    let model = a
+        .model
+        .as_deref()
+        .map(|m| load_model(m, a.threads))
+        .transpose()?;
+    if model.is_none() {
+        info!("no model: plans come by SetPlan only (oracle mode)");
+    }
+    let mut session = Session::new(profile, model, a.max_demo_frames);
+    let mut recorder = match &a.record {
+        Some(file) => {
+            let f = std::fs::File::create(file).map_err(|e| format!("{}: {e}", file.display()))?;
+            let header = Header {
+                profile: profile_text,
+                model: a.model.as_ref().map(|m| m.display().to_string()),
+                max_demo_frames: a.max_demo_frames,
+                threads: a.threads,
+            };
+            info!("recording to {}", file.display());
+            Some(Recorder::new(BufWriter::new(f), &header).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
+    let mut link = Link::default();
+    let clock = Instant::now();
+    let result = match &a.link {
+        LinkArg::Stdio => {
+            let (stdin, stdout) = (std::io::stdin().lock(), std::io::stdout().lock());
+            link.serve(
+                &mut session,
+                stdin,
+                BufWriter::new(stdout),
+                recorder.as_mut(),
+                clock,
+            )
+            .map(|_| ())
+        }
+        LinkArg::Tcp(addr) => {
+            let listener = std::net::TcpListener::bind(addr).map_err(|e| format!("{addr}: {e}"))?;
+            info!("listening on {addr}");
+            loop {
+                let (stream, peer) = listener.accept().map_err(|e| e.to_string())?;
+                info!("robot connected from {peer}");
+                let _ = stream.set_nodelay(true);
+                let rx = stream.try_clone().map_err(|e| e.to_string())?;
+                match link.serve(
+                    &mut session,
+                    rx,
+                    BufWriter::new(stream),
+                    recorder.as_mut(),
+                    clock,
+                ) {
+                    Ok(End::Eof) | Ok(End::Closed) => info!("robot disconnected"),
+                    Err(e) => error!("link: {e}"),
+                }
+                if a.record.is_some() {
+                    break Ok(());
+                }
+            }
+        }
+    };
+    if let Some(r) = recorder.as_mut() {
+        r.flush().map_err(|e| e.to_string())?;
+    }
+    info!("link closed; peak_rss_kib={}", peak_rss_kib().unwrap_or(0));
+    result
+        .map(|_| ExitCode::SUCCESS)
+        .map_err(|e| format!("link: {e}"))
+}
+
+fn replay(a: &args::Args) -> Result<ExitCode, String> {
+    let file = a.file.as_deref().ok_or("replay needs a FILE")?;
+    let report = awda_run::replay::replay(file, a.model.as_deref())?;
+    println!(
+        "{} frames in, {} frames out: {}",
+        report.frames_in,
+        report.frames_out,
+        report.mismatch.as_deref().unwrap_or("identical")
+    );
+    Ok(if report.mismatch.is_none() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+fn run_bench(a: &args::Args) -> Result<ExitCode, String> {
+    let path = profile_path(a);
+    let (profile, _) = load_profile(&path)?;
+    let python = a.python.clone().or_else(|| {
+        let venv = PathBuf::from(".venv/bin/python");
+        venv.exists().then_some(venv)
+    });
+    let opts = BenchOptions {
+        profile,
+        profile_path: path,
+        model: a.model.clone(),
+        threads: a.threads,
+        steps: a.steps,
+        runs: a.runs,
+        python,
+    };
+    let report = bench::run(&opts)?;
+    let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
+    println!("{text}");
+    if let Some(file) = &a.json {
+        std::fs::write(file, text + "\n").map_err(|e| format!("{}: {e}", file.display()))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn convert(a: &args::Args) -> Result<ExitCode, String> {
+    let model = a.model.as_deref().ok_or("convert needs --model")?;
+    let out = a.out.as_deref().ok_or("convert needs --out")?;
+    convert_to_nnef(model, out).map_err(|e| e.to_string())?;
+    info!("wrote {} (manifest beside it)", out.display());
+    Ok(ExitCode::SUCCESS)
+}
