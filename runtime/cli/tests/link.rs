@@ -175,8 +175,8 @@ fn drive(robot: &mut Robot<impl Read, impl Write>, steps: u32) -> Vec<Command> {
             depth,
         }));
         let c = robot.command();
-        for i in 0..3 {
-            tcp[i] += c.action.delta[i] * p.action.metres_per_unit;
+        for (x, d) in tcp.iter_mut().zip(c.action.delta) {
+            *x += d * p.action.metres_per_unit;
         }
         want = c.want_depth;
         let done = c.status == Status::PlanComplete;
