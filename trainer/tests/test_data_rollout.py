@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from awda.data.rollout import frame_schedule
-from awda.data.synth import SynthParams, WaypointController, line_action, sample_targets
+from awda.data.synth import (
+    SynthParams,
+    WaypointController,
+    line_action,
+    reachable_box,
+    sample_targets,
+)
 
 
 @pytest.mark.parametrize("states", [2, 20, 31, 32, 73, 500])
@@ -32,6 +38,12 @@ def test_targets_in_the_workspace() -> None:
         t = sample_targets(rng, SynthParams())
         assert 1 <= len(t) <= 3
         assert np.all(t >= [-0.344, 0.35, 0.044]) and np.all(t <= [0.256, 0.9, 0.344])
+
+
+def test_reachable_box_respects_the_v3_hand_limits() -> None:
+    low, high = reachable_box(np.array([-0.5, 0.4, 0.05]), np.array([0.5, 1.0, 0.5]))
+    np.testing.assert_allclose(low, [-0.344, 0.40, 0.044])  # y: the hand stops at 0.40
+    np.testing.assert_allclose(high, [0.256, 0.9, 0.344])
 
 
 def test_controller_advances_and_gives_up() -> None:

@@ -123,7 +123,9 @@ def _synth_rollout(scene: Scene, seed: int, cfg: DataConfig) -> tuple:
     # The TS path comes from the scene's seed and the task (else slot i would follow the
     # same path in all 45 tasks); crc32 is stable across processes, unlike hash().
     rng = np.random.default_rng([seed, zlib.crc32(scene.task.encode()), 0x75])
-    ctrl = synth.WaypointController(synth.sample_targets(rng, cfg.synth), cfg.synth)
+    u = scene.env.unwrapped
+    low, high = synth.reachable_box(u.mocap_low, u.mocap_high)
+    ctrl = synth.WaypointController(synth.sample_targets(rng, cfg.synth, low, high), cfg.synth)
     rec = rollout.run(scene, seed, ctrl, max_steps=cfg.synth.max_steps,
                       stop=lambda r: ctrl.advance(r.tcp[-1].astype(np.float64)))
     return rec, {"controller": "ts-waypoints", "targets": ctrl.targets.round(5).tolist(),

@@ -2,7 +2,8 @@
 
 A data-generation controller (not the runtime's primitive): a straight line at gain 10,
 the vector scaled so that its largest component is <= 1, tolerance 1 cm, <= 500 steps.
-Targets are for the tool centre point, drawn uniformly in the authors' workspace box.
+Targets are for the tool centre point, drawn uniformly in the authors' workspace box cut
+to what the v3 hand can reach (`reachable_box`).
 """
 
 from __future__ import annotations
@@ -27,9 +28,25 @@ class SynthParams:
     max_steps: int = 500
 
 
-def sample_targets(rng: np.random.Generator, params: SynthParams) -> np.ndarray:
+TCP_BELOW_HAND = 0.045  # the fingertip centre hangs this far below the hand body
+
+
+def reachable_box(mocap_low: np.ndarray, mocap_high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The authors' box cut to where the tcp can go: v3 clips the hand (mocap) target to
+    [mocap_low, mocap_high], and its y >= 0.40 excludes the box's nearest 5 cm."""
+    below = np.array([0.0, 0.0, TCP_BELOW_HAND])
+    low = np.maximum(WORKSPACE_LOW, np.asarray(mocap_low) - below)
+    high = np.minimum(WORKSPACE_HIGH, np.asarray(mocap_high) - below)
+    return low, high
+
+
+def sample_targets(
+    rng: np.random.Generator, params: SynthParams,
+    low: np.ndarray | tuple = WORKSPACE_LOW, high: np.ndarray | tuple = WORKSPACE_HIGH,
+) -> np.ndarray:
+    """1..3 tcp targets drawn uniformly in the box [low, high]."""
     n = int(rng.integers(params.min_points, params.max_points + 1))
-    return rng.uniform(WORKSPACE_LOW, WORKSPACE_HIGH, size=(n, 3))
+    return rng.uniform(low, high, size=(n, 3))
 
 
 def line_action(tcp: np.ndarray, target: np.ndarray, gain: float) -> np.ndarray:
