@@ -150,6 +150,14 @@ fn tract_latency(model: &Path, threads: usize, runs: usize) -> Result<TractRun, 
     }
     let mut v = stats(us);
     v["load_ms"] = json!(load_ms);
+    // Where the time goes: the five costliest operator kinds, share of a run.
+    let ops = m.profile(&demo, &obs, 5).map_err(|e| e.to_string())?;
+    let total: f64 = ops.iter().map(|o| o.total_us).sum();
+    v["profile"] = ops
+        .iter()
+        .take(6)
+        .map(|o| json!({"op": o.op, "share": o.total_us / total, "calls_per_run": o.calls / 5}))
+        .collect();
     Ok((v, out, demo, obs))
 }
 

@@ -10,8 +10,10 @@ pub mod error;
 pub mod graph;
 pub mod manifest;
 pub mod model;
+pub mod profile;
 
 pub use awda_schema::Manifest;
 pub use error::InferError;
 pub use manifest::{check_manifest, manifest_beside};
 pub use model::{convert_to_nnef, LoadOptions, Model, PredictError};
+pub use profile::OpTime;

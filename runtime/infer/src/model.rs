@@ -80,9 +80,8 @@ impl Model {
         (frame * m.frames as usize, frame)
     }
 
-    /// Runs the graph on `demo` (T frames, H x W x 3 each, concatenated) and `obs`;
-    /// returns the raw `waypoints` output, row-major `[n, 3 + k]`.
-    pub fn run(&mut self, demo: &[u8], obs: &[u8]) -> Result<Vec<f32>, InferError> {
+    /// The graph's input tensors for `demo` and `obs`, in graph order.
+    pub(crate) fn inputs(&self, demo: &[u8], obs: &[u8]) -> Result<TVec<TValue>, InferError> {
         let (demo_len, obs_len) = self.input_sizes();
         if demo.len() != demo_len || obs.len() != obs_len {
             return Err(InferError::BadInput(format!(
@@ -99,6 +98,19 @@ impl Model {
         let mut inputs: TVec<TValue> = tvec![TValue::from(Tensor::default()); 2];
         inputs[self.slots[0]] = tensor(&[1, t, h, w, 3], demo)?.into();
         inputs[self.slots[1]] = tensor(&[1, h, w, 3], obs)?.into();
+        Ok(inputs)
+    }
+
+    /// The tract state (for profiling).
+    pub(crate) fn state_mut(&mut self) -> &mut TypedSimpleState {
+        &mut self.state
+    }
+
+    /// Runs the graph on `demo` (T frames, H x W x 3 each, concatenated) and `obs`;
+    /// returns the raw `waypoints` output, row-major `[n, 3 + k]`.
+    pub fn run(&mut self, demo: &[u8], obs: &[u8]) -> Result<Vec<f32>, InferError> {
+        let inputs = self.inputs(demo, obs)?;
+        let m = &self.manifest;
         let out = self
             .state
             .run(inputs)
