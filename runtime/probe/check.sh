@@ -4,8 +4,9 @@
 # every target provides (memcpy & co.).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-cargo build --release --manifest-path runtime/probe/Cargo.toml --target-dir target/probe
-lib=target/probe/release/libawda_probe.a
+target="${CARGO_TARGET_DIR:-target}/probe"
+cargo build --release --manifest-path runtime/probe/Cargo.toml --target-dir "$target"
+lib="$target/release/libawda_probe.a"
 # readelf, not nm: binutils' nm trips over rustc's objects through its LTO plugin.
 if readelf -sW "$lib" | awk '{print $8}' | grep '_ZN3std' >/dev/null; then
     echo "probe: std symbols found in $lib" >&2
