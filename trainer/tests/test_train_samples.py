@@ -114,3 +114,12 @@ def test_heldout_task_in_training_data_is_refused(tmp_path) -> None:
     save_trajectory(leak, root)
     with pytest.raises(ValueError, match="held-out"):
         TrainPairs(TrajectoryStore(root), load_config("quick").resolved())
+
+
+def test_unreadable_file_is_redrawn_with_a_warning(tmp_path) -> None:
+    root = write_dataset(tmp_path, tasks=1, train=3, val=0, synth=0)
+    ds = TrainPairs(TrajectoryStore(root), load_config("quick").resolved())
+    next(iter(ds.tasks.values()))[0].path.write_bytes(b"not a zip")
+    with pytest.warns(UserWarning, match="skipping a sample"):
+        for i in range(10):
+            assert ds[i]["demo"].shape[0] == 4

@@ -8,17 +8,20 @@ resumes exactly.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 import torch
 
 from awda.data.splits import HELDOUT_TASKS
-from awda.data.storage import Entry, Trajectory, TrajectoryStore
+from awda.data.storage import CorruptTrajectoryError, Entry, Trajectory, TrajectoryStore
 from awda.train.augment import augment_clip, fold_into_camera, resize, to_float, to_uint8
 from awda.train.config import Config
 
 TASK_HEAD, TS_HEAD = 0, 1
+MAX_REDRAWS = 5
+MAX_BAD_FILES = 20  # per loader process
 
 
 def bracket_indices(n: int, t: int, rng: np.random.Generator | None) -> np.ndarray:
@@ -110,12 +113,25 @@ class TrainPairs(torch.utils.data.Dataset):
         if not self.tasks:
             raise ValueError(f"{store.root}: no training task with >= 2 expert trajectories")
         self.task_names = list(self.tasks)
+        self.bad = 0
 
     def __len__(self) -> int:
         return 2**62  # indices are (step, rank, slot); the sampler never runs out
 
     def __getitem__(self, index: int) -> dict[str, Any]:
-        rng = np.random.default_rng([self.cfg.seed, index])
+        # An unreadable file costs a warning and a redraw, not an hour of training; the
+        # redraw is seeded too, so the run stays reproducible. Too many is an error.
+        for attempt in range(MAX_REDRAWS):
+            try:
+                return self._draw(np.random.default_rng([self.cfg.seed, index, attempt]))
+            except CorruptTrajectoryError as e:
+                self.bad += 1
+                warnings.warn(f"skipping a sample: {e}", stacklevel=2)
+                if self.bad > MAX_BAD_FILES:
+                    raise
+        raise RuntimeError(f"sample {index}: {MAX_REDRAWS} draws hit unreadable files")
+
+    def _draw(self, rng: np.random.Generator) -> dict[str, Any]:
         if self.synth and rng.random() < self.cfg.data.ts_fraction:
             traj = self.cache.get(self.synth[rng.integers(len(self.synth))])
             return _sample(traj, traj, TS_HEAD, self.cfg, rng)
