@@ -1,7 +1,7 @@
 # `make train`: about an hour on 2 cores with the data generation (docs/BENCHMARKS.md).
 # Small conv trunk at 96 px -> 6x6 tokens per frame, the paper's attention and readout.
 preset: cpu
-steps: 1500
+steps: 1200
 batch_size: 30
 lr: 5.0e-4
 threads: 2
