@@ -23,7 +23,8 @@ def asymmetric_demo_mixup(
         return demo, obs
     alpha = 0.3 + 0.7 * torch.rand(b, generator=generator)
     mixed = torch.rand(b, generator=generator) < prob
-    alpha = torch.where(mixed, alpha, torch.ones_like(alpha)).to(demo.dtype)
+    # drawn on the CPU generator (reproducible on any device), then moved to the images
+    alpha = torch.where(mixed, alpha, torch.ones_like(alpha)).to(demo.device, demo.dtype)
     partner_demo = demo.roll(1, 0)[:, :1]
     partner_obs = obs.roll(1, 0)
     a_d, a_o = alpha.view(b, 1, 1, 1, 1), alpha.view(b, 1, 1, 1)

@@ -80,20 +80,25 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
     store = TrajectoryStore(cfg.data.root)
     data = TrainPairs(store, cfg)
     model = WaypointNet(cfg.model)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     state = load_latest(run_dir / "checkpoints")
     step = 0
     if state is not None:
         if state.get("resume_key") != cfg.resume_key():
             raise ValueError(f"{run_dir} holds a run of another config; use a new --run-dir")
         model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optim"])
         torch.set_rng_state(state["rng"])
         step = state["step"]
     else:
         _init_depth(model, data)
+    # On the device before the optimiser exists, so its loaded state lands there too.
     model.to(dist.device)
-    net = DistributedDataParallel(model) if dist.world > 1 else model
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    if state is not None:
+        opt.load_state_dict(state["optim"])
+    net: torch.nn.Module = model
+    if dist.world > 1:
+        ids = [dist.device.index] if dist.device.type == "cuda" else None
+        net = DistributedDataParallel(model, device_ids=ids)
     logger = None
     if dist.main:
         run_dir.mkdir(parents=True, exist_ok=True)
