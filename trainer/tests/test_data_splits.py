@@ -92,3 +92,18 @@ def test_registered_in_the_awda_command() -> None:
     text = (Path(awda.__file__).parent / "cli.py").read_text()
     mods = re.findall(r'"(awda\.[a-z_.]+)"', text)
     assert "awda.data.cli" in mods and "awda.viz.cli" in mods
+
+
+def test_split_all_sends_each_task_where_it_belongs(tmp_path, monkeypatch) -> None:
+    seen = []
+    monkeypatch.setattr(generate, "generate", lambda jobs, *a, **k: seen.extend(jobs) or [])
+    args = data_parser().parse_args(
+        ["data", "metaworld", "--split", "all", "--tasks", "reach-v3,button-press-v3",
+         "--per-task", "1", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    where = {(j.split, j.origin, j.task) for j in seen}
+    assert where == {("train", "expert", "reach-v3"), ("train", "synth", "reach-v3"),
+                     ("val", "expert", "reach-v3"), ("eval", "expert", "button-press-v3")}
+    bad = data_parser().parse_args(
+        ["data", "metaworld", "--split", "all", "--tasks", "no-such-v3", "--out", str(tmp_path)])
+    assert bad.func(bad) == 2

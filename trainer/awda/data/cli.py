@@ -56,6 +56,18 @@ def _tasks(args: argparse.Namespace, split: str) -> list[str]:
     return [t.strip() for t in args.tasks.split(",") if t.strip()]
 
 
+def _allowed(task: str, split: str, origin: str) -> bool:
+    from awda.data import splits
+
+    if task not in splits.ALL_TASKS:
+        raise splits.SplitViolation(f"unknown task {task!r}")
+    try:
+        splits.check_allowed(task, split, origin)
+    except splits.SplitViolation:
+        return False
+    return True
+
+
 def cmd_metaworld(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -68,7 +80,10 @@ def cmd_metaworld(args: argparse.Namespace) -> int:
         jobs = []
         for split, origin, key in _parts(args):
             n = args.per_task if args.per_task is not None else cfg.per_task[key]
-            jobs += gen.plan_jobs(split, origin, _tasks(args, split), n, args.seed, cfg.chunk)
+            tasks = _tasks(args, split)
+            if args.split == "all":  # each listed task goes where it belongs (train or eval)
+                tasks = [t for t in tasks if _allowed(t, split, origin)]
+            jobs += gen.plan_jobs(split, origin, tasks, n, args.seed, cfg.chunk)
     except SplitViolation as e:
         print(f"refused: {e}")
         return 2
