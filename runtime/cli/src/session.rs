@@ -110,6 +110,7 @@ impl Session {
                     s.episode, s.success, s.steps, s.waypoints_reached, s.aborts, s.holds
                 );
                 self.setup = None;
+                self.exec.end_episode();
                 Replies::one(Message::EpisodeSummary(s))
             }
             Message::Error(e) => {

@@ -112,6 +112,15 @@ impl Executor {
         self.events.clear();
     }
 
+    /// Ends the episode: the plan is dropped, so later states are answered with a hold
+    /// (no plan) until the next episode starts.
+    pub fn end_episode(&mut self) {
+        self.plan = None;
+        self.active = None;
+        self.asked_depth = false;
+        self.watchdog.disarm();
+    }
+
     /// Sets the plan to execute (raised before grasps, clamped) and reports it.
     pub fn set_plan(&mut self, plan: &Plan) -> Result<PlanReport, PlanError> {
         let prepared = prepare_plan(
