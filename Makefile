@@ -13,7 +13,7 @@ export MUJOCO_GL := egl
 export PYOPENGL_PLATFORM := egl
 CARGO := cargo
 
-.PHONY: help setup apt test test-rust test-python lint demo train eval bench
+.PHONY: help setup apt test test-rust test-python test-e2e lint demo train eval bench
 
 help:
 	@echo "make demo   the shipped model does a held-out task through awda-run"
@@ -41,7 +41,7 @@ $(STAMP): trainer/pyproject.toml
 	$(PY) -m pip install -q -e 'trainer[dev]'
 	touch $@
 
-test: setup lint test-rust test-python
+test: setup lint test-rust test-python test-e2e
 
 lint: setup
 	$(CARGO) fmt --all --check
@@ -52,9 +52,20 @@ lint: setup
 test-rust: setup
 	$(CARGO) build --release --workspace
 	$(CARGO) test --release --workspace
+	bash runtime/probe/check.sh
 
-test-python: setup
+test-python: setup test-rust
 	$(VENV)/bin/pytest -q trainer/tests
+
+# End to end: a quick model trained and exported, then a two-episode held-out
+# evaluation through awda-run.
+CI_OUT := out/ci
+test-e2e: setup test-rust
+	rm -rf $(CI_OUT)
+	$(PY) -m awda.cli train --preset quick --synthetic --data $(CI_OUT)/synth --run-dir $(CI_OUT)/run --export-to $(CI_OUT)/quick.onnx
+	$(PY) -m awda.cli data metaworld --split eval --preset quick --per-task 2 --tasks button-press-v3 --workers 1 --out $(CI_OUT)/data
+	$(PY) -m awda.cli eval --model $(CI_OUT)/quick.onnx --tasks button-press --episodes 2 --data $(CI_OUT)/data --out $(CI_OUT)/eval
+	test "$$(wc -l < $(CI_OUT)/eval/episodes.jsonl)" -eq 2
 
 demo: setup
 	@test -f models/metaworld-cpu.onnx || { echo "no shipped model in models/ yet: run 'make train' first"; exit 1; }
@@ -64,7 +75,16 @@ train: setup
 	$(PY) -m awda.cli train --preset cpu --make
 
 eval: setup
-	$(PY) -m awda.cli eval --model $(or $(MODEL),models/metaworld-cpu.onnx) --tasks heldout
+	$(CARGO) build --release -p awda-run
+	$(PY) -m awda.cli eval --model $(or $(MODEL),models/metaworld-cpu.onnx) --oracle --tasks heldout \
+	  --episodes $(or $(EPISODES),20) --seed 0 --workers 2 --data $(or $(DATA),data/metaworld) --out $(or $(OUT),out/eval)
 
+# Each benchmark prints its figures; docs/BENCHMARKS.md records them with the machine.
 bench: setup
-	$(PY) -m awda.data.bench
+	$(CARGO) build --release -p awda-run
+	$(PY) -m awda.cli data bench --workers 2 --per-task 10
+	$(PY) bench/softdtw_bench.py --threads 1
+	$(PY) bench/train_throughput.py --preset cpu --threads 1 --steps 3
+	$(PY) runtime/cli/bench/make_bench_model.py
+	$(or $(CARGO_TARGET_DIR),target)/release/awda-run bench --model out/bench/cpu-random.onnx --threads 1 --python $(PY)
+	$(PY) -m awda.eval.bench --episodes 5

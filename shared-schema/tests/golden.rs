@@ -95,7 +95,7 @@ fn manifest() -> Manifest {
                 -1.8660254037844386,
                 -1.8660254037844386,
                 0.0,
-                1.3062177826491071,
+                1.306_217_782_649_107,
             ],
             [0.3, -0.3, -2.2, 0.77],
             [-0.6, 0.6, -0.5, 1.4],
@@ -136,10 +136,7 @@ fn expected_files() -> Vec<(String, Vec<u8>)> {
         .collect();
     let pretty = |v: &Value| (serde_json::to_string_pretty(v).unwrap() + "\n").into_bytes();
     files.push(("messages.json".into(), pretty(&description())));
-    files.push((
-        "manifest.json".into(),
-        pretty(&as_written(&manifest())),
-    ));
+    files.push(("manifest.json".into(), pretty(&as_written(&manifest()))));
     files.push((
         "robot_profile.toml".into(),
         toml::to_string(&profile()).unwrap().into_bytes(),
