@@ -68,8 +68,8 @@ test-e2e: setup test-rust
 	test "$$(wc -l < $(CI_OUT)/eval/episodes.jsonl)" -eq 2
 
 demo: setup
-	@test -f models/metaworld-cpu.onnx || { echo "no shipped model in models/ yet: run 'make train' first"; exit 1; }
-	$(PY) -m awda.cli demo
+	$(CARGO) build --release -p awda-run
+	$(PY) -m awda.cli demo $(if $(TASK),--task $(TASK))
 
 train: setup
 	$(PY) -m awda.cli train --preset cpu --make

@@ -80,8 +80,32 @@ def cmd_predict(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    from awda.eval.demo import describe, run_demo
+
+    row = run_demo(
+        Path(args.model),
+        args.task if args.task.endswith("-v3") else f"{args.task}-v3",
+        Path(args.out),
+        seed=args.seed,
+        record=Path(args.record) if args.record else None,
+    )
+    print(describe(row))
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add `awda eval` and `awda predict`."""
+    """Add `awda eval`, `awda predict` and `awda demo`."""
+    from awda.eval.demo import DEFAULT_MODEL, DEFAULT_TASK
+
+    d = subparsers.add_parser("demo", help="the shipped model does one held-out episode")
+    d.add_argument("--model", default=str(DEFAULT_MODEL), help="ONNX model")
+    d.add_argument("--task", default=DEFAULT_TASK, help="held-out task")
+    d.add_argument("--seed", type=int, default=0, help="picks the variation")
+    d.add_argument("--out", default="out/demo", help="output folder")
+    d.add_argument("--record", default=None, help="awda-run --record FILE of the episode")
+    d.set_defaults(func=cmd_demo)
+
     e = subparsers.add_parser("eval", help="closed-loop evaluation on held-out tasks via awda-run")
     e.add_argument("--model", default=None, help="ONNX model (manifest beside it)")
     e.add_argument("--run", default=None, help="training run folder (with --checkpoints)")

@@ -48,6 +48,7 @@ def evaluate(
     timeouts: dict[str, float] | None = None,
     oracle_iters: int = 200,
     video_every: int = 0,
+    record: Path | None = None,
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Evaluate each model (and/or the oracle) on `tasks`; returns the summary."""
@@ -65,7 +66,10 @@ def evaluate(
         timeouts=timeouts or {},
         oracle_iters=oracle_iters,
         video_every=video_every,
+        record=str(record) if record else None,
     )
+    if record and (workers != 1 or len(models) + oracle != 1):
+        raise ValueError("recording needs one worker and one model (or the oracle alone)")
     if oracle:
         s = RunSettings(
             model=None,

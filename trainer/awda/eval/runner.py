@@ -28,9 +28,11 @@ class RunSettings:
     oracle_iters: int = 200
     video_every: int = 0  # > 0: a GIF of every k-th step beside each picture
     timeouts: dict[str, float] = field(default_factory=dict)
+    record: str | None = None  # awda-run --record FILE (one worker: a golden episode)
 
     def argv(self) -> list[str]:
         argv = [self.runtime, "--profile", self.profile]
+        argv += ["--record", self.record] if self.record else []
         return argv + (["--model", self.model] if self.model else [])
 
 
