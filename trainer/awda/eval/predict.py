@@ -39,13 +39,6 @@ def load_frames(path: Path) -> np.ndarray:
     return frames[..., :3].astype(np.uint8)
 
 
-def resize(img: np.ndarray, h: int, w: int) -> np.ndarray:
-    """Whole-image resize: normalised image coordinates (and so M) are unchanged."""
-    if img.shape[:2] == (h, w):
-        return img
-    return np.asarray(Image.fromarray(img).resize((w, h), Image.BILINEAR))
-
-
 def load_camera(path: Path) -> np.ndarray:
     """4x4 M from JSON: a bare matrix, or an object with a `camera` key (e.g. a manifest)."""
     obj = json.loads(path.read_text())
@@ -135,14 +128,19 @@ def predict(
     """Writes out/plan.json and out/plan.png; returns the plan object."""
     from awda.eval.evaluate import manifest_path
     from awda.eval.pictures import draw_plan
+    from awda.eval.wire import fit_images
     from awda.link.manifest import read_manifest
 
     man = read_manifest(manifest_path(model))
     frames = load_frames(demo)
     scene = np.asarray(Image.open(image).convert("RGB"))
     mat = load_camera(camera)
-    small = np.stack([resize(f, man.height, man.width) for f in frames])
-    obs = resize(scene, man.height, man.width)
+    if man.height != man.width:
+        raise ValueError(f"{model}: non-square model input {man.height}x{man.width}")
+    # The whole-image resize of training and evaluation: normalised image coordinates,
+    # and so M, are unchanged by it.
+    small = fit_images(frames, man.height)
+    obs = fit_images(scene[None], man.height)[0]
     if engine == "runtime":
         plan = _via_runtime(model, small, obs, mat, runtime, profile)
     else:
