@@ -94,8 +94,24 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_golden(args: argparse.Namespace) -> int:
+    from awda.eval.golden import GOLDEN_ROOT, regenerate
+
+    def task(t: str) -> str:
+        return t if t.endswith("-v3") else f"{t}-v3"
+
+    model = Path(args.model)
+    try:
+        changed = regenerate(model, task(args.task), task(args.oracle_task), args.overwrite)
+    except FileExistsError as e:
+        print(f"refused: {e}")
+        return 1
+    print(f"{GOLDEN_ROOT / model.stem}: {', '.join(changed) or 'unchanged'}")
+    return 0
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
-    """Add `awda eval`, `awda predict` and `awda demo`."""
+    """Add `awda eval`, `awda predict`, `awda demo` and `awda golden`."""
     from awda.eval.demo import DEFAULT_MODEL, DEFAULT_TASK
 
     d = subparsers.add_parser("demo", help="the shipped model does one held-out episode")
@@ -105,6 +121,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     d.add_argument("--out", default="out/demo", help="output folder")
     d.add_argument("--record", default=None, help="awda-run --record FILE of the episode")
     d.set_defaults(func=cmd_demo)
+
+    g = subparsers.add_parser("golden", help="regenerate a shipped model's golden outputs")
+    g.add_argument("--model", default=str(DEFAULT_MODEL), help="ONNX model in models/")
+    g.add_argument("--task", default=DEFAULT_TASK, help="held-out task of the model episode")
+    g.add_argument("--oracle-task", default="pick-place-wall", help="task of the oracle episode")
+    g.add_argument("--overwrite", action="store_true", help="replace goldens that changed")
+    g.set_defaults(func=cmd_golden)
 
     e = subparsers.add_parser("eval", help="closed-loop evaluation on held-out tasks via awda-run")
     e.add_argument("--model", default=None, help="ONNX model (manifest beside it)")

@@ -118,6 +118,7 @@ def write_atomic(path: Path, data: bytes) -> None:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would hide shipped files from other users
         os.replace(tmp, path)
     except BaseException:
         os.unlink(tmp)
