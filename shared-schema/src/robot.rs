@@ -62,6 +62,8 @@ pub enum HoldReason {
     NoObject,
     /// An error was sent or received; holding until the next episode.
     Error,
+    /// The episode reached the profile's step limit.
+    StepLimit,
 }
 
 /// Where the runtime is in the plan.

@@ -241,6 +241,19 @@ pub fn golden_messages() -> std::vec::Vec<(&'static str, Message<'static>)> {
             }),
         ),
         (
+            "command_step_limit",
+            Message::Command(Command {
+                action: Action {
+                    delta: [0.0, 0.0, 0.0],
+                    gripper: -1.0
+                },
+                primitive: Primitive::Hold,
+                waypoint: 5,
+                want_depth: false,
+                status: Status::Holding(HoldReason::StepLimit),
+            }),
+        ),
+        (
             "episode_end",
             Message::EpisodeEnd(EpisodeEnd { success: true })
         ),

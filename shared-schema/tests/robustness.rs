@@ -56,6 +56,7 @@ fn status() -> impl Strategy<Value = Status> {
         HoldReason::PrimitiveTimeout,
         HoldReason::NoObject,
         HoldReason::Error,
+        HoldReason::StepLimit,
     ];
     prop_oneof![
         Just(Status::Running),

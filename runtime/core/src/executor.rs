@@ -202,7 +202,7 @@ impl Executor {
         }
         if s.step >= self.lim.safety.max_episode_steps {
             self.event(ExecutorEvent::StepLimit);
-            return self.hold(HoldReason::PrimitiveTimeout, false);
+            return self.hold(HoldReason::StepLimit, false);
         }
         let mut fix = None;
         if self.active.as_ref().is_some_and(|a| a.wants_depth()) {

@@ -185,7 +185,7 @@ fn bad_input_gets_a_safe_hold_with_the_gripper_unchanged() {
     // past the episode's step limit
     let limit = profile().safety.max_episode_steps;
     let c = exec.step(&state(limit, [0.0, 0.7, 0.2]), late + 10);
-    assert!(c.status != Status::Running);
+    assert!(is_hold(&c, HoldReason::StepLimit), "{c:?}");
 }
 
 #[test]

@@ -139,6 +139,7 @@ class HoldReason(enum.Enum):
     PRIMITIVE_TIMEOUT = "PrimitiveTimeout"
     NO_OBJECT = "NoObject"
     ERROR = "Error"
+    STEP_LIMIT = "StepLimit"
 
 
 @dataclass(frozen=True)
