@@ -2,22 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
+from awda.link.manifest import SCHEMA_VERSION, Manifest
 from awda.model.config import ModelConfig
 from awda.model.waypoints import EXPORTED_SET, SETS
 
-METADATA_KEY = "awda_manifest"
 ATTRIBUTE_THRESHOLD = 0.1  # labels are 0.2 * attr, so "on" is above half of that
-
-
-def _schema_version() -> int:
-    try:
-        from awda.link.manifest import SCHEMA_VERSION
-    except ImportError:  # the link package may not have landed yet
-        return 1
-    return int(SCHEMA_VERSION)
 
 
 def build_manifest(
@@ -34,10 +25,8 @@ def build_manifest(
     t, s, k = cfg.frames, cfg.image_size, cfg.attributes
     if len(attributes) != k or k > 8:
         raise ValueError(f"{len(attributes)} attribute names for k = {k} (at most 8)")
-    if len(model_id) > 64 or len(preset) > 16:
-        raise ValueError("model_id must be <= 64 and preset <= 16 characters")
     return {
-        "schema_version": _schema_version(),
+        "schema_version": SCHEMA_VERSION,
         "model_id": model_id,
         "preset": preset,
         "inputs": [
@@ -65,10 +54,5 @@ def build_manifest(
 
 
 def manifest_json(manifest: dict[str, Any]) -> str:
-    """Canonical JSON text; if the typed `awda.link.manifest.Manifest` exists, it validates."""
-    try:
-        from awda.link.manifest import Manifest
-    except ImportError:
-        return json.dumps(manifest, indent=2)
-    typed = Manifest.from_dict(manifest) if hasattr(Manifest, "from_dict") else Manifest(**manifest)
-    return typed.to_json() if hasattr(typed, "to_json") else json.dumps(manifest, indent=2)
+    """Canonical JSON text, checked against the schema's types and caps on the way."""
+    return Manifest.from_dict(manifest).to_json()

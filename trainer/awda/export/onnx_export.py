@@ -16,7 +16,8 @@ import onnx
 import torch
 from torch import nn
 
-from awda.export.manifest import METADATA_KEY, manifest_json
+from awda.export.manifest import manifest_json
+from awda.link.manifest import ONNX_METADATA_KEY as METADATA_KEY
 from awda.model.net import WaypointNet
 from awda.model.waypoints import SETS
 
