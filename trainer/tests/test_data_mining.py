@@ -10,10 +10,14 @@ from awda.data.mining import MiningParams, mine_object_in_gripper
 
 def sequence(n_open: int, closing: int, plateau: float, n_hold: int, n_release: int = 0):
     """Gripper opening and actions: open, a close command, jaws settle on `plateau`."""
-    s = np.concatenate([
-        np.ones(n_open), np.linspace(1.0, plateau, closing), np.full(n_hold, plateau),
-        np.linspace(plateau, 1.0, n_release) if n_release else np.zeros(0),
-    ])
+    s = np.concatenate(
+        [
+            np.ones(n_open),
+            np.linspace(1.0, plateau, closing),
+            np.full(n_hold, plateau),
+            np.linspace(plateau, 1.0, n_release) if n_release else np.zeros(0),
+        ]
+    )
     cmd = np.concatenate([-np.ones(n_open), np.ones(closing + n_hold), -np.ones(n_release)])
     act = np.zeros((s.size, 4))
     act[:, 3] = cmd
@@ -77,8 +81,13 @@ def _expert(task: str, seed: int):
 
     policy = ENV_POLICY_MAP[task]()
     with Scene(task, image_size=32, depth_size=0) as scene:
-        rec = rollout.run(scene, seed, lambda obs, _s: policy.get_action(obs), max_steps=150,
-                          stop=lambda r: any(r.success))
+        rec = rollout.run(
+            scene,
+            seed,
+            lambda obs, _s: policy.get_action(obs),
+            max_steps=150,
+            stop=lambda r: any(r.success),
+        )
     return rec.arrays()
 
 

@@ -13,7 +13,10 @@ def test_task_lists() -> None:
     assert len(splits.ALL_TASKS) == 50 == len(set(splits.ALL_TASKS))
     assert len(splits.TRAIN_TASKS) == 45
     assert set(splits.HELDOUT_TASKS) == {
-        "button-press-v3", "pick-place-wall-v3", "window-open-v3", "door-unlock-v3",
+        "button-press-v3",
+        "pick-place-wall-v3",
+        "window-open-v3",
+        "door-unlock-v3",
         "sweep-into-v3",
     }
     assert not set(splits.TRAIN_TASKS) & set(splits.HELDOUT_TASKS)
@@ -26,8 +29,9 @@ def test_metaworld_knows_every_task() -> None:
 
 
 @pytest.mark.parametrize("task", splits.HELDOUT_TASKS)
-@pytest.mark.parametrize("split,origin", [("train", "expert"), ("train", "synth"),
-                                          ("val", "expert"), ("val", "synth")])
+@pytest.mark.parametrize(
+    "split,origin", [("train", "expert"), ("train", "synth"), ("val", "expert"), ("val", "synth")]
+)
 def test_heldout_never_reaches_training_data(task: str, split: str, origin: str) -> None:
     with pytest.raises(splits.SplitViolation):
         splits.check_allowed(task, split, origin)
@@ -69,8 +73,19 @@ def test_seed_ranges_disjoint() -> None:
 
 def test_cli_refuses_heldout(tmp_path) -> None:
     args = data_parser().parse_args(
-        ["data", "metaworld", "--split", "train", "--tasks", "button-press-v3",
-         "--per-task", "1", "--out", str(tmp_path)])
+        [
+            "data",
+            "metaworld",
+            "--split",
+            "train",
+            "--tasks",
+            "button-press-v3",
+            "--per-task",
+            "1",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert args.func(args) == 2
     assert not any(tmp_path.rglob("*.npz"))
 
@@ -98,12 +113,28 @@ def test_split_all_sends_each_task_where_it_belongs(tmp_path, monkeypatch) -> No
     seen = []
     monkeypatch.setattr(generate, "generate", lambda jobs, *a, **k: seen.extend(jobs) or [])
     args = data_parser().parse_args(
-        ["data", "metaworld", "--split", "all", "--tasks", "reach-v3,button-press-v3",
-         "--per-task", "1", "--out", str(tmp_path)])
+        [
+            "data",
+            "metaworld",
+            "--split",
+            "all",
+            "--tasks",
+            "reach-v3,button-press-v3",
+            "--per-task",
+            "1",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert args.func(args) == 0
     where = {(j.split, j.origin, j.task) for j in seen}
-    assert where == {("train", "expert", "reach-v3"), ("train", "synth", "reach-v3"),
-                     ("val", "expert", "reach-v3"), ("eval", "expert", "button-press-v3")}
+    assert where == {
+        ("train", "expert", "reach-v3"),
+        ("train", "synth", "reach-v3"),
+        ("val", "expert", "reach-v3"),
+        ("eval", "expert", "button-press-v3"),
+    }
     bad = data_parser().parse_args(
-        ["data", "metaworld", "--split", "all", "--tasks", "no-such-v3", "--out", str(tmp_path)])
+        ["data", "metaworld", "--split", "all", "--tasks", "no-such-v3", "--out", str(tmp_path)]
+    )
     assert bad.func(bad) == 2

@@ -16,19 +16,29 @@ from awda.data.storage import (
 )
 
 
-def make_traj(task: str = "reach-v3", seed: int = 7, origin: str = "expert",
-              split: str = "train", steps: int = 12) -> Trajectory:
+def make_traj(
+    task: str = "reach-v3",
+    seed: int = 7,
+    origin: str = "expert",
+    split: str = "train",
+    steps: int = 12,
+) -> Trajectory:
     rng = np.random.default_rng(seed)
     fs = np.array([0, 3, 6, steps - 1], np.int32)
     return Trajectory(
-        task=task, seed=seed, origin=origin, split=split,
-        frames=rng.integers(0, 255, (len(fs), 8, 8, 3), dtype=np.uint8), frame_steps=fs,
+        task=task,
+        seed=seed,
+        origin=origin,
+        split=split,
+        frames=rng.integers(0, 255, (len(fs), 8, 8, 3), dtype=np.uint8),
+        frame_steps=fs,
         tcp=rng.normal(size=(steps, 3)).astype(np.float32),
         hand=rng.normal(size=(steps, 3)).astype(np.float32),
         gripper=rng.uniform(size=steps).astype(np.float32),
         action=rng.uniform(-1, 1, (steps, 4)).astype(np.float32),
         attributes=(rng.uniform(size=(steps, 1)) > 0.5).astype(np.uint8),
-        success=np.arange(steps) > steps - 3, camera=np.eye(4),
+        success=np.arange(steps) > steps - 3,
+        camera=np.eye(4),
         provenance={"note": "test"},
     )
 

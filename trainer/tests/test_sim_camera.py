@@ -20,8 +20,7 @@ def test_project_unproject_round_trip() -> None:
 
 def test_axes_convention() -> None:
     # Camera at the origin looking along +y, up = +z: right is +x, top is +z.
-    lookat = cam.LookAtCamera((0.0, 1.0, 0.0), azimuth=90.0, elevation=0.0, distance=1.0,
-                              fovy=90.0)
+    lookat = cam.LookAtCamera((0.0, 1.0, 0.0), azimuth=90.0, elevation=0.0, distance=1.0, fovy=90.0)
     m = cam.camera_matrix(lookat.position(), lookat.rotation(), lookat.fovy, 100, 50)
     u, v, w = cam.project(m, [[0.0, 2.0, 0.0]])[0]
     assert (u, v, w) == pytest.approx((0, 0, 2))
@@ -34,8 +33,7 @@ def test_axes_convention() -> None:
 
 
 def test_opencv_pose_and_intrinsics() -> None:
-    lookat = cam.LookAtCamera((0.0, 1.0, 0.0), azimuth=90.0, elevation=0.0, distance=1.0,
-                              fovy=90.0)
+    lookat = cam.LookAtCamera((0.0, 1.0, 0.0), azimuth=90.0, elevation=0.0, distance=1.0, fovy=90.0)
     pos, rot = cam.opencv_pose(lookat.position(), lookat.rotation())
     np.testing.assert_allclose(rot[:, 0], [1, 0, 0], atol=1e-12)  # x right
     np.testing.assert_allclose(rot[:, 1], [0, 0, -1], atol=1e-12)  # y down

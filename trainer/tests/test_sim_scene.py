@@ -38,8 +38,9 @@ def test_camera_matrix_hits_rendered_objects(scene) -> None:
 
 def test_hand_and_objects_in_view(scene) -> None:
     """The framing box (objects, goals, TS targets, hand) projects inside the image."""
-    corners = np.array([[x, y, z] for x in (-0.36, 0.30) for y in (0.35, 0.92)
-                        for z in (0.0, 0.45)])
+    corners = np.array(
+        [[x, y, z] for x in (-0.36, 0.30) for y in (0.35, 0.92) for z in (0.0, 0.45)]
+    )
     uv = cam.project(scene.camera_matrix, corners)[:, :2]
     assert np.abs(uv).max() < 1.0
 

@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 
 # What `--split all` generates: (split, origin, key of the preset's per_task).
-ALL_PARTS = (("train", "expert", "train"), ("train", "synth", "synth"),
-             ("val", "expert", "val"), ("eval", "expert", "eval"))
+ALL_PARTS = (
+    ("train", "expert", "train"),
+    ("train", "synth", "synth"),
+    ("val", "expert", "val"),
+    ("eval", "expert", "eval"),
+)
 
 
 def _parts(args: argparse.Namespace) -> list[tuple[str, str, str]]:
@@ -27,12 +31,17 @@ def _shard(text: str) -> tuple[int, int]:
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", default=None,
-                   help="data config YAML (default configs/data/metaworld.yaml)")
-    p.add_argument("--preset", default="cpu",
-                   help="preset in the config (quick, small, cpu, paper)")
-    p.add_argument("--tasks", default="default",
-                   help="comma-separated task names, or 'default' (the split's own list)")
+    p.add_argument(
+        "--config", default=None, help="data config YAML (default configs/data/metaworld.yaml)"
+    )
+    p.add_argument(
+        "--preset", default="cpu", help="preset in the config (quick, small, cpu, paper)"
+    )
+    p.add_argument(
+        "--tasks",
+        default="default",
+        help="comma-separated task names, or 'default' (the split's own list)",
+    )
     p.add_argument("--workers", type=int, default=2, help="worker processes (one renderer each)")
     p.add_argument("--image-size", type=int, default=None, help="override the preset's image size")
 
@@ -95,8 +104,10 @@ def cmd_metaworld(args: argparse.Namespace) -> int:
     failed = [r for r in results if r.seed is None]
     errors = [f"{r.split}/{r.origin}/{r.task}#{r.slot}: {r.error}" for r in results if r.error]
     summary = {
-        "shard": f"{shard_i}/{shard_n}", "generated": len(made),
-        "skipped_existing": sum(r.skipped for r in results), "failed_slots": len(failed),
+        "shard": f"{shard_i}/{shard_n}",
+        "generated": len(made),
+        "skipped_existing": sum(r.skipped for r in results),
+        "failed_slots": len(failed),
         "failed": [f"{r.split}/{r.origin}/{r.task}#{r.slot}" for r in failed],
         "errors": errors,
         "provenance": gen.provenance(cfg),
@@ -106,8 +117,10 @@ def cmd_metaworld(args: argparse.Namespace) -> int:
     (logs / f"shard-{shard_i}-of-{shard_n}.json").write_text(json.dumps(summary, indent=1))
     for line in errors[:10]:
         print(f"error: {line}")
-    print(f"{len(made)} generated, {summary['skipped_existing']} already there, "
-          f"{len(failed)} slots failed, {len(errors)} attempts raised -> {out}")
+    print(
+        f"{len(made)} generated, {summary['skipped_existing']} already there, "
+        f"{len(failed)} slots failed, {len(errors)} attempts raised -> {out}"
+    )
     return 1 if failed else 0
 
 
@@ -164,12 +177,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     _add_common(g)
     g.add_argument("--split", choices=["train", "val", "eval", "all"], required=True)
     g.add_argument("--origin", choices=["expert", "synth", "both"], default="expert")
-    g.add_argument("--per-task", type=int, default=None,
-                   help="trajectories per task (default: the preset's)")
+    g.add_argument(
+        "--per-task", type=int, default=None, help="trajectories per task (default: the preset's)"
+    )
     g.add_argument("--out", required=True, help="data root folder")
     g.add_argument("--shard", type=_shard, default=(0, 1), help="i/n: run shard i of n")
-    g.add_argument("--seed", type=int, default=0,
-                   help="first trajectory slot (variation seeds follow from it)")
+    g.add_argument(
+        "--seed", type=int, default=0, help="first trajectory slot (variation seeds follow from it)"
+    )
     g.set_defaults(func=cmd_metaworld)
 
     c = sub.add_parser("check", help="verify every trajectory file of a data root")

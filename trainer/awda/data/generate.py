@@ -61,7 +61,7 @@ def plan_jobs(
     for task in tasks:
         slots = list(range(first_slot, first_slot + per_task))
         for k in range(0, len(slots), chunk):
-            jobs.append(Job(split, origin, task, tuple(slots[k:k + chunk])))
+            jobs.append(Job(split, origin, task, tuple(slots[k : k + chunk])))
     return jobs
 
 
@@ -126,10 +126,18 @@ def _synth_rollout(scene: Scene, seed: int, cfg: DataConfig) -> tuple:
     u = scene.env.unwrapped
     low, high = synth.reachable_box(u.mocap_low, u.mocap_high)
     ctrl = synth.WaypointController(synth.sample_targets(rng, cfg.synth, low, high), cfg.synth)
-    rec = rollout.run(scene, seed, ctrl, max_steps=cfg.synth.max_steps,
-                      stop=lambda r: ctrl.advance(r.tcp[-1].astype(np.float64)))
-    return rec, {"controller": "ts-waypoints", "targets": ctrl.targets.round(5).tolist(),
-                 "reached": ctrl.reached}
+    rec = rollout.run(
+        scene,
+        seed,
+        ctrl,
+        max_steps=cfg.synth.max_steps,
+        stop=lambda r: ctrl.advance(r.tcp[-1].astype(np.float64)),
+    )
+    return rec, {
+        "controller": "ts-waypoints",
+        "targets": ctrl.targets.round(5).tolist(),
+        "reached": ctrl.reached,
+    }
 
 
 def make_trajectory(
@@ -152,10 +160,16 @@ def make_trajectory(
         attr = np.zeros(rec.num_states, np.uint8)  # TS never grasps (gripper open)
     steps = rollout.frame_schedule(rec.num_states, cfg.max_frames)
     return Trajectory(
-        task=job.task, seed=seed, origin=job.origin, split=job.split,
-        frames=rollout.render_steps(scene, rec, steps), frame_steps=steps,
-        attributes=attr[:, None], camera=scene.camera_matrix.copy(),
-        attribute_names=list(ATTRIBUTE_NAMES), provenance={**prov, "rollout": info},
+        task=job.task,
+        seed=seed,
+        origin=job.origin,
+        split=job.split,
+        frames=rollout.render_steps(scene, rec, steps),
+        frame_steps=steps,
+        attributes=attr[:, None],
+        camera=scene.camera_matrix.copy(),
+        attribute_names=list(ATTRIBUTE_NAMES),
+        provenance={**prov, "rollout": info},
         **arrays,
     )
 
@@ -210,16 +224,31 @@ class Worker:
                 if traj is not None:
                     save_trajectory(traj, self.root)
                     result = SlotResult(
-                        job.task, job.split, job.origin, slot, seed, steps=traj.num_steps,
-                        grasped=bool(traj.attributes.any()), attempts=retry + 1,
-                        seconds=time.perf_counter() - t0, cpu_seconds=time.process_time() - c0,
+                        job.task,
+                        job.split,
+                        job.origin,
+                        slot,
+                        seed,
+                        steps=traj.num_steps,
+                        grasped=bool(traj.attributes.any()),
+                        attempts=retry + 1,
+                        seconds=time.perf_counter() - t0,
+                        cpu_seconds=time.process_time() - c0,
                         error=error,
                     )
                     break
             else:
-                result = SlotResult(job.task, job.split, job.origin, slot, None,
-                                    attempts=self.cfg.max_retries, seconds=time.perf_counter() - t0,
-                                    cpu_seconds=time.process_time() - c0, error=error)
+                result = SlotResult(
+                    job.task,
+                    job.split,
+                    job.origin,
+                    slot,
+                    None,
+                    attempts=self.cfg.max_retries,
+                    seconds=time.perf_counter() - t0,
+                    cpu_seconds=time.process_time() - c0,
+                    error=error,
+                )
             out.append(result)
         return out
 
@@ -246,8 +275,9 @@ def _run_job(job: Job) -> list[SlotResult]:
     return _WORKER.run_job(job)
 
 
-def generate(jobs: list[Job], root: str | Path, cfg: DataConfig, workers: int = 1,
-             progress: bool = True) -> list[SlotResult]:
+def generate(
+    jobs: list[Job], root: str | Path, cfg: DataConfig, workers: int = 1, progress: bool = True
+) -> list[SlotResult]:
     """Run `jobs` on `workers` processes (spawned: each gets its own GL context)."""
     import multiprocessing as mp
 

@@ -38,7 +38,7 @@ def mine_object_in_gripper(
     closing = np.asarray(action, dtype=np.float64)[:, 3] >= params.close_cmd
     ahead = s[np.minimum(np.arange(n) + params.lookahead, n - 1)]  # clamp at the end
     g = closing & (ahead - s > params.delta) & (s > params.closed_on_nothing)
-    hits = np.convolve(g.astype(np.int64), np.ones(params.window, np.int64))[params.window - 1:]
+    hits = np.convolve(g.astype(np.int64), np.ones(params.window, np.int64))[params.window - 1 :]
     # hits[t] = sum of g[t : t + window]
     kept = np.flatnonzero(hits >= params.min_hits)
     attr = np.zeros(n, dtype=np.uint8)

@@ -46,7 +46,7 @@ class Recording:
     def truncate(self, num_states: int) -> None:
         for name in ("tcp", "hand", "gripper", "success", "physics"):
             del getattr(self, name)[num_states:]
-        del self.action[num_states - 1:]
+        del self.action[num_states - 1 :]
 
     def arrays(self) -> dict[str, np.ndarray]:
         act = np.asarray(self.action, np.float32).reshape(-1, 4)
@@ -61,7 +61,10 @@ class Recording:
 
 
 def run(
-    scene: Scene, seed: int, controller: Controller, max_steps: int = MAX_STEPS,
+    scene: Scene,
+    seed: int,
+    controller: Controller,
+    max_steps: int = MAX_STEPS,
     stop: Callable[[Recording], bool] | None = None,
 ) -> Recording:
     """Reset to variation `seed` and step `controller` until `stop` says so or `max_steps`."""

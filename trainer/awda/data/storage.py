@@ -126,8 +126,12 @@ def save_trajectory(traj: Trajectory, root: str | Path) -> Path:
     arrays = traj.arrays()
     meta = {
         "format_version": FORMAT_VERSION,
-        "task": traj.task, "seed": int(traj.seed), "origin": traj.origin, "split": traj.split,
-        "attribute_names": list(traj.attribute_names), "provenance": traj.provenance,
+        "task": traj.task,
+        "seed": int(traj.seed),
+        "origin": traj.origin,
+        "split": traj.split,
+        "attribute_names": list(traj.attribute_names),
+        "provenance": traj.provenance,
         "sha256": _digest(arrays),
     }
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
@@ -157,8 +161,13 @@ def load_trajectory(path: str | Path) -> Trajectory:
     if _digest(arrays) != meta.get("sha256"):
         raise CorruptTrajectoryError(f"{path}: checksum mismatch")
     traj = Trajectory(
-        task=meta["task"], seed=meta["seed"], origin=meta["origin"], split=meta["split"],
-        attribute_names=meta["attribute_names"], provenance=meta["provenance"], **arrays,
+        task=meta["task"],
+        seed=meta["seed"],
+        origin=meta["origin"],
+        split=meta["split"],
+        attribute_names=meta["attribute_names"],
+        provenance=meta["provenance"],
+        **arrays,
     )
     try:
         traj.validate()
@@ -188,11 +197,16 @@ class TrajectoryStore:
         self._entries = sorted(self._scan(), key=lambda e: (e.split, e.origin, e.task, e.seed))
         # A held-out task anywhere but the eval pool's expert demos is a leak: refuse the
         # whole root rather than let a trainer read it (files copied in by hand included).
-        leaks = [e for e in self._entries if e.task in HELDOUT_TASKS
-                 and (e.split, e.origin) != ("eval", "expert")]
+        leaks = [
+            e
+            for e in self._entries
+            if e.task in HELDOUT_TASKS and (e.split, e.origin) != ("eval", "expert")
+        ]
         if leaks:
-            raise SplitViolation(f"{self.root}: held-out task outside the eval pool: "
-                                 f"{', '.join(str(e.path) for e in leaks[:5])}")
+            raise SplitViolation(
+                f"{self.root}: held-out task outside the eval pool: "
+                f"{', '.join(str(e.path) for e in leaks[:5])}"
+            )
 
     def _scan(self) -> Iterator[Entry]:
         for path in self.root.glob("*/*/*/*.npz"):
@@ -202,14 +216,20 @@ class TrajectoryStore:
             yield Entry(split, origin, task, int(path.stem), path)
 
     def entries(
-        self, split: str | None = None, origin: str | None = None,
-        task: str | None = None, tasks: list[str] | tuple[str, ...] | None = None,
+        self,
+        split: str | None = None,
+        origin: str | None = None,
+        task: str | None = None,
+        tasks: list[str] | tuple[str, ...] | None = None,
     ) -> list[Entry]:
         """Entries matching every filter given (None = any)."""
         return [
-            e for e in self._entries
-            if (split is None or e.split == split) and (origin is None or e.origin == origin)
-            and (task is None or e.task == task) and (tasks is None or e.task in tasks)
+            e
+            for e in self._entries
+            if (split is None or e.split == split)
+            and (origin is None or e.origin == origin)
+            and (task is None or e.task == task)
+            and (tasks is None or e.task in tasks)
         ]
 
     def tasks(self, split: str | None = None, origin: str | None = None) -> list[str]:

@@ -41,8 +41,10 @@ def reachable_box(mocap_low: np.ndarray, mocap_high: np.ndarray) -> tuple[np.nda
 
 
 def sample_targets(
-    rng: np.random.Generator, params: SynthParams,
-    low: np.ndarray | tuple = WORKSPACE_LOW, high: np.ndarray | tuple = WORKSPACE_HIGH,
+    rng: np.random.Generator,
+    params: SynthParams,
+    low: np.ndarray | tuple = WORKSPACE_LOW,
+    high: np.ndarray | tuple = WORKSPACE_HIGH,
 ) -> np.ndarray:
     """1..3 tcp targets drawn uniformly in the box [low, high]."""
     n = int(rng.integers(params.min_points, params.max_points + 1))

@@ -58,7 +58,11 @@ def focal_px(fovy_deg: float, height: int) -> float:
 
 
 def camera_matrix(
-    pos: np.ndarray, rot: np.ndarray, fovy_deg: float, width: int, height: int,
+    pos: np.ndarray,
+    rot: np.ndarray,
+    fovy_deg: float,
+    width: int,
+    height: int,
     flip: np.ndarray = FLIP_NONE,
 ) -> np.ndarray:
     """M for a MuJoCo camera at `pos` with camera-to-world rotation `rot` (cam_xmat)."""

@@ -74,8 +74,11 @@ class Scene:
         )
         mujoco.mj_forward(self.model, self.data)
         self.camera_matrix = cam.camera_matrix(
-            self.data.cam_xpos[self.cam_id], self.data.cam_xmat[self.cam_id],
-            float(self.model.cam_fovy[self.cam_id]), image_size, image_size,
+            self.data.cam_xpos[self.cam_id],
+            self.data.cam_xmat[self.cam_id],
+            float(self.model.cam_fovy[self.cam_id]),
+            image_size,
+            image_size,
         )
 
     def _pose_third_person(self) -> int:

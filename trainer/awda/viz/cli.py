@@ -15,15 +15,19 @@ def cmd_data(args: argparse.Namespace) -> int:
     tasks = args.tasks.split(",") if args.tasks else None
     out = Path(args.out)
     written = 0
-    for split in ([args.split] if args.split else sorted({e.split for e in store.entries()})):
+    for split in [args.split] if args.split else sorted({e.split for e in store.entries()}):
         for origin in ("expert", "synth"):
             for task in store.tasks(split=split, origin=origin):
                 if tasks and task not in tasks:
                     continue
                 entries = store.entries(split=split, origin=origin, task=task)[: args.per_task]
                 trajs = [store.load(e) for e in entries]
-                path = contact_sheet(trajs, out / f"{split}-{origin}-{task}.png",
-                                     frames=args.frames, scale=args.scale)
+                path = contact_sheet(
+                    trajs,
+                    out / f"{split}-{origin}-{task}.png",
+                    frames=args.frames,
+                    scale=args.scale,
+                )
                 written += 1
                 print(path)
     if not written:

@@ -49,8 +49,12 @@ def draw_frame(traj: Trajectory, index: int, scale: int) -> Image.Image:
     step = int(traj.frame_steps[index])
     x, y = px[step]
     r = 2 * scale
-    draw.ellipse([x - r, y - r, x + r, y + r], outline=(255, 255, 255), width=1,
-                 fill=GRASP if attr[step] else None)
+    draw.ellipse(
+        [x - r, y - r, x + r, y + r],
+        outline=(255, 255, 255),
+        width=1,
+        fill=GRASP if attr[step] else None,
+    )
     return img
 
 
@@ -61,9 +65,11 @@ def trajectory_row(traj: Trajectory, frames: int, scale: int) -> Image.Image:
     for k, tile in enumerate(tiles):
         row.paste(tile, (k * tw, LABEL_H))
     grasp = np.flatnonzero(traj.attributes[:, 0])
-    text = (f"{traj.task} seed {traj.seed} {traj.split}/{traj.origin} steps {traj.num_steps} "
-            f"grasp {f'steps {grasp[0]}-{grasp[-1]}' if grasp.size else 'none'} "
-            f"success@{int(np.argmax(traj.success)) if traj.success.any() else '-'}")
+    text = (
+        f"{traj.task} seed {traj.seed} {traj.split}/{traj.origin} steps {traj.num_steps} "
+        f"grasp {f'steps {grasp[0]}-{grasp[-1]}' if grasp.size else 'none'} "
+        f"success@{int(np.argmax(traj.success)) if traj.success.any() else '-'}"
+    )
     ImageDraw.Draw(row).text((3, 1), text, fill=(255, 255, 255))
     return row
 
