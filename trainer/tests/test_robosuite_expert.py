@@ -1,0 +1,31 @@
+"""The scripted pick-place expert succeeds for both robots, and mining sees its grasp."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("robosuite")
+
+
+@pytest.mark.parametrize("robot", ["panda", "sawyer"])
+def test_expert_places_the_object_in_the_target_bin(robot: str) -> None:
+    from awda.data import rollout
+    from awda.data.mining import MiningParams, mine_object_in_gripper
+    from awda.data.robosuite_expert import PickPlaceExpert
+    from awda.sim.robosuite_env import PickPlaceScene
+
+    task = "pp-bread-bin1"
+    with PickPlaceScene(robot, image_size=64, depth_size=0, task=task) as scene:
+        rec = rollout.run(scene, 1005, PickPlaceExpert(task))
+        assert any(rec.success), f"{robot} failed {task}"
+        assert scene.in_bin("bread", 1) and not scene.in_bin("bread", 0)
+        arrays = rec.arrays()
+    # openings: 1 open; the bread holds the jaws well above "closed on nothing" (0)
+    attr = mine_object_in_gripper(
+        arrays["gripper"], arrays["action"], MiningParams(closed_on_nothing=0.1)
+    )
+    on = np.flatnonzero(attr)
+    assert on.size > 10
+    lift = arrays["tcp"][on[0] : on[-1] + 1, 2]
+    assert lift.max() - arrays["tcp"][on[0], 2] > 0.1  # carried up while labelled

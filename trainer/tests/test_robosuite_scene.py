@@ -1,0 +1,102 @@
+"""robosuite pick-place scenes: tasks, seeded placement, M against rendered pixels, depth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from awda.data import robosuite_tasks as rt
+from awda.sim import camera as cam
+
+pytest.importorskip("robosuite")
+
+
+def test_sixteen_tasks_and_the_heldout_pair() -> None:
+    assert len(rt.PP_TASKS) == 16 and len(set(rt.PP_TASKS)) == 16
+    assert rt.task_name(13) == "pp-can-bin1"  # object = index // 4, bin = index % 4
+    assert (rt.task_name(14), rt.task_name(15)) == rt.PP_HELDOUT_TASKS
+    assert rt.parse_task("pp-can-bin2") == ("can", 2)
+    assert set(rt.PP_TRAIN_TASKS) | set(rt.PP_HELDOUT_TASKS) == set(rt.PP_TASKS)
+    with pytest.raises(ValueError):
+        rt.parse_task("pp-can-bin4")
+
+
+@pytest.fixture(scope="module")
+def scene():
+    from awda.sim.robosuite_env import PickPlaceScene
+
+    s = PickPlaceScene("panda", image_size=112, depth_size=64, task="pp-can-bin2")
+    yield s
+    s.close()
+
+
+def test_placement_is_seeded(scene) -> None:
+    scene.reset(5)
+    a = {o: scene.object_position(o) for o in rt.OBJECTS}
+    scene.reset(6)
+    b = {o: scene.object_position(o) for o in rt.OBJECTS}
+    scene.reset(5)
+    for o in rt.OBJECTS:
+        np.testing.assert_allclose(scene.object_position(o), a[o], atol=1e-9)
+        assert np.linalg.norm(a[o][:2] - b[o][:2]) > 1e-3  # every object moved
+        assert -0.40 < scene.object_position(o)[1] < 0.10  # all four in bin 1 (base frame)
+
+
+def test_camera_matrix_hits_the_objects(scene) -> None:
+    """Each object's top, projected with M (base frame), lands on that object's pixels."""
+    import mujoco
+
+    seg = mujoco.Renderer(scene.model, 112, 112)
+    seg.enable_segmentation_rendering()
+    try:
+        for seed in (1, 2):
+            scene.reset(seed)
+            seg.update_scene(scene.data, camera=scene.cam_id)
+            ids = seg.render()[..., 0]  # geom id per pixel (objtype in channel 1)
+            for o in rt.OBJECTS:
+                top, _ = scene.object_extent(o)
+                p = scene.object_position(o) + [0.0, 0.0, top - 0.01]
+                col, row = cam.uv_to_pixel(cam.project(scene.camera_matrix, p)[:2], 112, 112)
+                body = scene.model.geom_bodyid[ids[int(row), int(col)]]
+                assert body == scene.obj_ids[o], (seed, o)
+    finally:
+        seg.close()
+
+
+def test_bins_and_carried_objects_in_view(scene) -> None:
+    corners = []
+    for i in range(4):
+        c = scene.bin_centre(i)
+        for dx in (-0.1, 0.1):
+            for dy in (-0.12, 0.12):
+                for dz in (0.0, 0.35):
+                    corners.append(c + [dx, dy, dz])
+    scene.reset(1)
+    for o in rt.OBJECTS:
+        corners.append(scene.object_position(o))
+    uvw = cam.project(scene.camera_matrix, np.array(corners))
+    assert np.abs(uvw[:, :2]).max() < 0.92 and (uvw[:, 2] > 0).all()
+
+
+def test_eye_in_hand_depth_back_projects_onto_the_table(scene) -> None:
+    from awda.sim.env import backproject_depth
+
+    scene.reset(3)
+    view = scene.depth()
+    assert view.depth.shape == (64, 64) and view.depth.dtype == np.float32
+    # OpenCV axes looking down: camera z is the base frame's -z
+    assert view.rotation[:, 2] @ [0.0, 0.0, -1.0] > 0.95
+    np.testing.assert_allclose(view.rotation.T @ view.rotation, np.eye(3), atol=1e-9)
+    fx, fy, cx, cy = view.intrinsics
+    assert fx == fy and cx == cy == 31.5
+    rows, cols = np.mgrid[28:36, 28:36]
+    pts = backproject_depth(view, rows.ravel(), cols.ravel())
+    # straight below the hand at reset: bin 1's floor or an object on it, not beyond
+    floor = scene.bin_centre(0)[2]
+    assert (pts[:, 2] > floor - 0.03).all() and (pts[:, 2] < floor + 0.2).all()
+    assert np.abs(pts[:, :2] - view.position[:2]).max() < 0.1
+
+
+def test_success_needs_the_target_bin(scene) -> None:
+    scene.reset(1)
+    assert not scene.success()  # the can starts in bin 1
