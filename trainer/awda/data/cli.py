@@ -187,6 +187,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     g.set_defaults(func=cmd_metaworld)
 
+    from awda.data.robosuite_cli import register_robosuite  # the pick-place family
+
+    register_robosuite(sub)
+
     c = sub.add_parser("check", help="verify every trajectory file of a data root")
     c.add_argument("root")
     c.set_defaults(func=cmd_check)

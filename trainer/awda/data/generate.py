@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -199,6 +200,10 @@ class Worker:
             self.scene = None
         return self._scene(task)
 
+    def make_trajectory(self, scene: Scene, job: Job, seed: int) -> Trajectory | None:
+        """One attempt at a slot; a simulator backend (robosuite) overrides it."""
+        return make_trajectory(scene, job, seed, self.cfg, self.prov)
+
     def run_job(self, job: Job) -> list[SlotResult]:
         splits.check_allowed(job.task, job.split, job.origin)  # again, in case of direct use
         out = []
@@ -216,7 +221,7 @@ class Worker:
             for retry in range(self.cfg.max_retries):
                 seed = splits.variation_seed(job.split, job.origin, slot, retry)
                 try:
-                    traj = make_trajectory(scene, job, seed, self.cfg, self.prov)
+                    traj = self.make_trajectory(scene, job, seed)
                 except Exception as e:  # a simulator fault fails this attempt, not the run
                     error = f"seed {seed}: {type(e).__name__}: {e}"
                     scene = self._fresh_scene(job.task)
@@ -261,12 +266,12 @@ class Worker:
 _WORKER: Worker | None = None
 
 
-def _init_worker(root: str, cfg: DataConfig) -> None:
+def _init_worker(root: str, cfg: DataConfig, worker_cls: Callable[..., Worker] = Worker) -> None:
     global _WORKER
     os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe threads: one per worker
     import atexit
 
-    _WORKER = Worker(root, cfg)
+    _WORKER = worker_cls(root, cfg)
     atexit.register(_WORKER.close)
 
 
@@ -276,9 +281,17 @@ def _run_job(job: Job) -> list[SlotResult]:
 
 
 def generate(
-    jobs: list[Job], root: str | Path, cfg: DataConfig, workers: int = 1, progress: bool = True
+    jobs: list[Job],
+    root: str | Path,
+    cfg: DataConfig,
+    workers: int = 1,
+    progress: bool = True,
+    worker_cls: Callable[..., Worker] = Worker,
 ) -> list[SlotResult]:
-    """Run `jobs` on `workers` processes (spawned: each gets its own GL context)."""
+    """Run `jobs` on `workers` processes (spawned: each gets its own GL context).
+
+    `worker_cls(root, cfg)` builds each process's worker: `Worker` (Meta-World) or a
+    simulator backend's subclass (picklable, e.g. a functools.partial of a class)."""
     import multiprocessing as mp
 
     from tqdm import tqdm
@@ -288,7 +301,7 @@ def generate(
     results: list[SlotResult] = []
     bar = tqdm(total=sum(len(j.slots) for j in jobs), unit="traj", disable=not progress)
     if workers <= 1:
-        _init_worker(str(root), cfg)
+        _init_worker(str(root), cfg, worker_cls)
         try:
             for job in jobs:
                 results += _run_job(job)
@@ -298,7 +311,8 @@ def generate(
             _WORKER.close()
     else:
         ctx = mp.get_context("spawn")
-        with ctx.Pool(workers, initializer=_init_worker, initargs=(str(root), cfg)) as pool:
+        init = (str(root), cfg, worker_cls)
+        with ctx.Pool(workers, initializer=_init_worker, initargs=init) as pool:
             for res in pool.imap_unordered(_run_job, jobs):
                 results += res
                 bar.update(len(res))

@@ -7,6 +7,8 @@ trajectories. Every writer calls `check_allowed` before it rolls anything out.
 
 from __future__ import annotations
 
+from awda.data.robosuite_tasks import PP_HELDOUT_TASKS, PP_TASKS, PP_TRAIN_TASKS
+
 ALL_TASKS: tuple[str, ...] = (
     "assembly-v3", "basketball-v3", "bin-picking-v3", "box-close-v3",
     "button-press-topdown-v3", "button-press-topdown-wall-v3", "button-press-v3",
@@ -33,6 +35,12 @@ HELDOUT_TASKS: tuple[str, ...] = (
 )
 TRAIN_TASKS: tuple[str, ...] = tuple(t for t in ALL_TASKS if t not in HELDOUT_TASKS)
 
+# The robosuite pick-place family (Sawyer demos, Panda execution): its own task names,
+# the same split rules. KNOWN_TASKS / ALL_HELDOUT_TASKS span both families.
+KNOWN_TASKS: tuple[str, ...] = ALL_TASKS + PP_TASKS
+ALL_HELDOUT_TASKS: tuple[str, ...] = HELDOUT_TASKS + PP_HELDOUT_TASKS
+FAMILIES: tuple[str, ...] = ("metaworld", "pick-place")
+
 SPLITS: tuple[str, ...] = ("train", "val", "eval")
 ORIGINS: tuple[str, ...] = ("expert", "synth")
 
@@ -55,21 +63,23 @@ class SplitViolation(ValueError):
 
 def check_allowed(task: str, split: str, origin: str) -> None:
     """Raise `SplitViolation` unless `task` may be generated into `split` with `origin`."""
-    if task not in ALL_TASKS:
+    if task not in KNOWN_TASKS:
         raise SplitViolation(f"unknown task {task!r}")
     if split not in SPLITS or origin not in ORIGINS:
         raise SplitViolation(f"unknown split/origin {split!r}/{origin!r}")
     if (split, origin) not in SEED_BASE:
         raise SplitViolation(f"no {origin} trajectories in the {split} split")
     if split == "eval":
-        if task not in HELDOUT_TASKS:
+        if task not in ALL_HELDOUT_TASKS:
             raise SplitViolation(f"{task} is a training task: eval holds only held-out tasks")
-    elif task in HELDOUT_TASKS:
+    elif task in ALL_HELDOUT_TASKS:
         raise SplitViolation(f"{task} is held out: it may appear only in the eval pool")
 
 
-def tasks_for_split(split: str) -> tuple[str, ...]:
-    """The default task list of a split."""
+def tasks_for_split(split: str, family: str = "metaworld") -> tuple[str, ...]:
+    """The default task list of a split (of the Meta-World or the pick-place family)."""
+    if family == "pick-place":
+        return PP_HELDOUT_TASKS if split == "eval" else PP_TRAIN_TASKS
     return HELDOUT_TASKS if split == "eval" else TRAIN_TASKS
 
 

@@ -19,7 +19,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from awda.data.splits import HELDOUT_TASKS, SplitViolation
+from awda.data.splits import ALL_HELDOUT_TASKS, SplitViolation
 
 FORMAT_VERSION = 1
 ATTRIBUTE_NAMES = ["object_in_gripper"]
@@ -200,7 +200,7 @@ class TrajectoryStore:
         leaks = [
             e
             for e in self._entries
-            if e.task in HELDOUT_TASKS and (e.split, e.origin) != ("eval", "expert")
+            if e.task in ALL_HELDOUT_TASKS and (e.split, e.origin) != ("eval", "expert")
         ]
         if leaks:
             raise SplitViolation(

@@ -1,0 +1,133 @@
+"""The robosuite backend of the data engine: pick-place trajectories by Sawyer or Panda.
+
+Everything but the simulator is `awda.data.generate`'s: the job list, slots and seeds,
+retries, sharding, resumption, the `.npz` format, mining and TS. A data root holds one
+robot per folder, `ROOT/<robot>/<split>/<origin>/<task>/<seed>.npz`, so each is an
+ordinary `TrajectoryStore` (Sawyer: the demonstrations; Panda: the executing robot's
+trajectories, whose states and actions are the labels). A slot's seed gives the same
+object placement for both robots.
+"""
+
+from __future__ import annotations
+
+import functools
+import zlib
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from awda.data import generate
+from awda.data.config import DataConfig
+from awda.data.storage import ATTRIBUTE_NAMES, Trajectory
+
+if TYPE_CHECKING:
+    from awda.data.rollout import Recording
+    from awda.sim.robosuite_env import PickPlaceScene
+
+ROBOTS: tuple[str, ...] = ("sawyer", "panda")
+# TS targets (tool centre point, base frame): over both bins, from just above the bin
+# floors (z -0.11) to the carrying height; every point is within both arms' reach.
+TS_LOW = (0.47, -0.38, -0.05)
+TS_HIGH = (0.73, 0.50, 0.20)
+
+
+def robot_root(root: str | Path, robot: str) -> Path:
+    """Where one robot's trajectories live inside a pick-place data root."""
+    if robot not in ROBOTS:
+        raise ValueError(f"unknown robot {robot!r} (have {', '.join(ROBOTS)})")
+    return Path(root) / robot
+
+
+def _expert_rollout(scene: PickPlaceScene, task: str, seed: int, cfg: DataConfig) -> tuple:
+    from awda.data import rollout
+    from awda.data.robosuite_expert import PickPlaceExpert
+
+    expert = PickPlaceExpert(task)
+
+    def stop(rec: Recording) -> bool:
+        hits = np.flatnonzero(rec.success)
+        return hits.size > 0 and rec.num_states - 1 >= hits[0] + cfg.steps_after_success
+
+    rec = rollout.run(scene, seed, expert, stop=stop)
+    hits = np.flatnonzero(rec.success)
+    if hits.size == 0:
+        return None, {"controller": "pick-place-expert", "last_phase": expert.phase_name}
+    rec.truncate(min(rec.num_states, int(hits[0]) + cfg.steps_after_success + 1))
+    return rec, {"controller": "pick-place-expert", "first_success": int(hits[0])}
+
+
+def _synth_rollout(scene: PickPlaceScene, seed: int, cfg: DataConfig) -> tuple:
+    from awda.data import rollout, synth
+
+    rng = np.random.default_rng([seed, zlib.crc32(f"{scene.robot}/{scene.task}".encode()), 0x75])
+    targets = synth.sample_targets(rng, cfg.synth, TS_LOW, TS_HIGH)
+    ctrl = synth.WaypointController(targets, cfg.synth)
+    rec = rollout.run(
+        scene,
+        seed,
+        ctrl,
+        max_steps=cfg.synth.max_steps,
+        stop=lambda r: ctrl.advance(r.tcp[-1].astype(np.float64)),
+    )
+    info = {"controller": "ts-waypoints", "targets": ctrl.targets.round(5).tolist()}
+    return rec, {**info, "reached": ctrl.reached}
+
+
+class RobosuiteWorker(generate.Worker):
+    """A data-engine worker whose scene is one robot's pick-place env (built once)."""
+
+    def __init__(self, root: str, cfg: DataConfig, robot: str = "panda"):
+        super().__init__(root, cfg)
+        from importlib.metadata import version
+
+        self.robot = robot
+        packages = {**self.prov["packages"], "robosuite": version("robosuite")}
+        self.prov = {**self.prov, "packages": packages, "robot": robot}
+
+    def _scene(self, task: str) -> PickPlaceScene:
+        from awda.sim.robosuite_env import PickPlaceScene
+
+        # one env serves all 16 tasks: a task only changes the goal, not the scene
+        if self.scene is None:
+            self.scene = PickPlaceScene(self.robot, image_size=self.cfg.image_size, depth_size=0)
+        self.scene.task = task
+        return self.scene
+
+    def make_trajectory(
+        self, scene: PickPlaceScene, job: generate.Job, seed: int
+    ) -> Trajectory | None:
+        from awda.data import rollout
+        from awda.data.mining import mine_object_in_gripper
+
+        if job.origin == "expert":
+            rec, info = _expert_rollout(scene, job.task, seed, self.cfg)
+        else:
+            rec, info = _synth_rollout(scene, seed, self.cfg)
+        if rec is None or rec.num_states < 2:
+            return None
+        arrays = rec.arrays()
+        if job.origin == "expert":
+            attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], self.cfg.mining)
+        else:
+            attr = np.zeros(rec.num_states, np.uint8)  # TS never grasps (gripper open)
+        steps = rollout.frame_schedule(rec.num_states, self.cfg.max_frames)
+        return Trajectory(
+            task=job.task,
+            seed=seed,
+            origin=job.origin,
+            split=job.split,
+            frames=rollout.render_steps(scene, rec, steps),
+            frame_steps=steps,
+            attributes=attr[:, None],
+            camera=scene.camera_matrix.copy(),
+            attribute_names=list(ATTRIBUTE_NAMES),
+            provenance={**self.prov, "rollout": info},
+            **arrays,
+        )
+
+
+def worker_factory(robot: str) -> functools.partial:
+    """A picklable `worker_cls` for `generate.generate` (spawned worker processes)."""
+    robot_root(".", robot)  # validates the name
+    return functools.partial(RobosuiteWorker, robot=robot)
