@@ -19,6 +19,7 @@ One scene per process; the robosuite env is built once (~6 s) and reset in place
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -55,6 +56,7 @@ ROBOTS: dict[str, RobotSpec] = {
 }
 
 
+METRES_PER_UNIT = 0.05  # robosuite OSC output_max for position (m per action unit)
 ROT_PER_UNIT = 0.5  # robosuite OSC_POSE output_max for rotation (rad per unit)
 
 
@@ -81,6 +83,8 @@ class _Stepper:
 
     def __init__(self, scene: PickPlaceScene):
         self._scene = scene
+        # what `awda.eval.bridge` reads to scale the runtime's actions: metres per unit
+        self.unwrapped = SimpleNamespace(action_scale=METRES_PER_UNIT)
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         s = self._scene
@@ -105,8 +109,8 @@ def _make_env(robot: str):  # -> robosuite PickPlace subclass instance
     rot = [ROT_PER_UNIT] * 3
     arm.update(
         type="OSC_POSE",
-        output_max=[0.05] * 3 + rot,
-        output_min=[-0.05] * 3 + [-r for r in rot],
+        output_max=[METRES_PER_UNIT] * 3 + rot,
+        output_min=[-METRES_PER_UNIT] * 3 + [-r for r in rot],
         kp=ROBOTS[robot].kp,
     )
     return AllObjectsPickPlace(
@@ -231,8 +235,15 @@ class PickPlaceScene:
         return r_base.T @ self.data.site_xmat[self.eef_site].reshape(3, 3)
 
     def observation(self) -> np.ndarray:
-        """[tcp x, y, z (base frame), gripper opening]: what a rollout controller reads."""
-        return np.concatenate([self.tcp(), [self.gripper_opening()]])
+        """[tcp xyz, gripper opening, target object xyz] (base frame), laid out as
+        Meta-World's obs[0:7] so the data engine and the eval bridge read it alike
+        (zeros for the object while no task is set)."""
+        obj = np.zeros(3)
+        if self.task is not None:
+            from awda.data.robosuite_tasks import parse_task
+
+            obj = self.object_position(parse_task(self.task)[0])
+        return np.concatenate([self.tcp(), [self.gripper_opening()], obj])
 
     def tcp(self) -> np.ndarray:
         """Tool centre point (robosuite's grip site between the fingertips), base frame."""
