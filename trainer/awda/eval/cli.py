@@ -32,6 +32,16 @@ def _checkpoint_models(args: argparse.Namespace, out: Path) -> list[Path]:
     return models
 
 
+def _default_profile(tasks: str, metaworld: Path) -> Path:
+    """The robot that executes the tasks: the Panda for the pick-place family."""
+    from awda.eval.episodes import resolve_tasks
+
+    names = resolve_tasks(tasks)
+    if names and all(t.startswith("pp-") for t in names):
+        return metaworld.parent / "robosuite-panda.toml"
+    return metaworld
+
+
 def cmd_eval(args: argparse.Namespace) -> int:
     from awda.eval.episodes import resolve_tasks
     from awda.eval.evaluate import evaluate
@@ -54,7 +64,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         out=out,
         data_root=Path(args.data) if args.data else None,
         runtime=str(find_runtime(args.runtime)),
-        profile=args.profile or str(DEFAULT_PROFILE),
+        profile=args.profile or str(_default_profile(args.tasks, DEFAULT_PROFILE)),
         pictures=not args.no_pictures,
         video_every=args.video_every,
         max_steps=args.max_steps,
@@ -142,7 +152,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="also run oracle plans (5 waypoints fitted to the episode's expert)",
     )
-    e.add_argument("--tasks", default="heldout", help="'heldout' or comma-separated names")
+    e.add_argument(
+        "--tasks",
+        default="heldout",
+        help="'heldout' (Meta-World), 'pick-place' (Can -> bins 2, 3) or comma-separated names",
+    )
     e.add_argument("--episodes", type=int, default=20, help="episodes per task")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--workers", type=int, default=1, help="processes (one env + renderer each)")

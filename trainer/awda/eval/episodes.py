@@ -24,13 +24,16 @@ class EpisodeSpec:
 
 
 def resolve_tasks(text: str) -> list[str]:
-    """'heldout', or comma-separated names with or without the -v3 suffix."""
+    """'heldout', 'pick-place' (that family's held-out pair), or comma-separated names
+    (Meta-World's with or without the -v3 suffix; pick-place ones as `pp-can-bin2`)."""
     if text == "heldout":
         return list(splits.HELDOUT_TASKS)
+    if text == "pick-place":
+        return list(splits.tasks_for_split("eval", family="pick-place"))
     names = [t.strip() for t in text.split(",") if t.strip()]
-    names = [t if t.endswith("-v3") else f"{t}-v3" for t in names]
+    names = [t if t.endswith("-v3") or t.startswith("pp-") else f"{t}-v3" for t in names]
     for t in names:
-        if t not in splits.ALL_TASKS:
+        if t not in splits.KNOWN_TASKS:
             raise ValueError(f"unknown task {t!r}")
     return names
 

@@ -35,6 +35,12 @@ class Reference:
 
 def expert_reference(scene: Scene, task: str, seed: int, steps_after_success: int = 5) -> Reference:
     """Roll the task's scripted expert in variation `seed`; stop a few steps after success."""
+    from awda.data.robosuite_tasks import is_pick_place
+
+    if is_pick_place(task):  # the robosuite pick-place family has its own expert
+        from awda.eval.robosuite_reference import pick_place_reference
+
+        return pick_place_reference(scene, task, seed, steps_after_success)
     from metaworld.policies import ENV_POLICY_MAP
 
     from awda.data import rollout

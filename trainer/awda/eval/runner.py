@@ -61,11 +61,20 @@ class EpisodeRunner:
         self.scene = None
 
     def _scene(self, task: str):
+        from awda.data.robosuite_tasks import is_pick_place
         from awda.sim.env import Scene
 
+        depth = self.profile.eye_in_hand.intrinsics.width
+        if is_pick_place(task):  # one Panda scene serves every pick-place task
+            from awda.sim.robosuite_env import PickPlaceScene
+
+            if not isinstance(self.scene, PickPlaceScene):
+                self.close_scene()
+                self.scene = PickPlaceScene("panda", self.s.render_size, depth_size=depth)
+            self.scene.task = task
+            return self.scene
         if self.scene is None or self.scene.task != task:
             self.close_scene()
-            depth = self.profile.eye_in_hand.intrinsics.width
             self.scene = Scene(task, image_size=self.s.render_size, depth_size=depth)
         return self.scene
 

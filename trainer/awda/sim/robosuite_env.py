@@ -26,11 +26,16 @@ import numpy as np
 
 from awda.sim import camera as cam
 from awda.sim.env import DepthView
-from awda.sim.render import fast_renderer, render
+from awda.sim.render import fast_renderer
 from awda.sim.robosuite_camera import THIRD_PERSON
 
 OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")  # robosuite's order
 NUM_BINS = 4
+EYE_IN_HAND_HEIGHT = 0.10  # wrist camera above the tool centre point (m), looking down
+# its field of view: robosuite's 75 degrees showed all four clustered objects and the
+# bin walls at once, and the localiser hopped between them while centring
+EYE_IN_HAND_FOVY = 45.0
+GRIPPER_GROUP = 5  # render group of the gripper's geoms (hidden from the depth camera)
 THIRD_PERSON_SLOT = "frontview"  # a world-fixed camera of the arena, re-posed
 EYE_IN_HAND = "robot0_eye_in_hand"
 # robosuite's own "released" test: reach reward 1 - tanh(10 d) < 0.6, i.e. the gripper
@@ -157,6 +162,8 @@ class PickPlaceScene:
         self.image_size, self.depth_size = image_size, depth_size
         self._ids()
         self._free_base_joint()
+        self._gripper_group()
+        self._mount_eye_in_hand()
         self.hold_orientation = self.eef_rotation()
         self.cam_id = self._pose_third_person()
         self.eih_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, EYE_IN_HAND)
@@ -289,13 +296,70 @@ class PickPlaceScene:
     # ---- cameras --------------------------------------------------------------------
     def rgb(self) -> np.ndarray:
         """Third-person RGB: uint8 [H, W, 3], upright, row 0 at the top."""
-        return render(self._rgb, self.data, self.cam_id)
+        return self._render(self._rgb, self.cam_id, self._with_gripper)
+
+    def _mount_eye_in_hand(self) -> None:
+        """Re-mount the wrist camera EYE_IN_HAND_HEIGHT straight above the tool centre
+        point, looking straight down. robosuite's Panda camera sits 3.7 cm off-centre,
+        tilted 7 degrees, so an object right under the fingers images 17 px off centre
+        and the runtime's nearest-the-centre rule picked a bin wall (as tall as the can)
+        instead. The hand keeps its reset orientation (`_Stepper`), so the mount is exact.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_forward(m, d)
+        cid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_CAMERA, EYE_IN_HAND)
+        body = int(m.cam_bodyid[cid])
+        r_body = d.xmat[body].reshape(3, 3)
+        x_now = d.cam_xmat[cid].reshape(3, 3)[:, 0]
+        x = np.array([x_now[0], x_now[1], 0.0]) / np.linalg.norm(x_now[:2])
+        z = np.array([0.0, 0.0, 1.0])  # MuJoCo cameras look along -z: straight down
+        r_cam = np.stack([x, np.cross(z, x), z], axis=1)
+        p_cam = d.site_xpos[self.eef_site] + [0.0, 0.0, EYE_IN_HAND_HEIGHT]
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, (r_body.T @ r_cam).reshape(-1))
+        m.cam_pos[cid] = r_body.T @ (p_cam - d.xpos[body])
+        m.cam_quat[cid] = quat
+        m.cam_fovy[cid] = EYE_IN_HAND_FOVY
+        mujoco.mj_forward(m, d)
+
+    def _below_hand(self, body: int) -> bool:
+        """Whether `body` is the hand or hangs from it (fingers, pads, camera mount)."""
+        while body > 0:
+            if body == self.hand_id:
+                return True
+            body = int(self.model.body_parentid[body])
+        return False
+
+    def _render(self, renderer: mujoco.Renderer, camera: int, opt: mujoco.MjvOption) -> np.ndarray:
+        renderer.update_scene(self.data, camera=camera, scene_option=opt)
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        return renderer.render().copy()
+
+    def _gripper_group(self) -> None:
+        """Move the gripper's visible geoms to their own render group, so the depth
+        camera can leave them out while the third-person camera shows them."""
+        self._with_gripper, self._no_gripper = mujoco.MjvOption(), mujoco.MjvOption()
+        shown = np.flatnonzero(self._with_gripper.geomgroup)  # MuJoCo's default: 0, 1, 2
+        m = self.model
+        for gid in range(m.ngeom):
+            if self._below_hand(int(m.geom_bodyid[gid])) and m.geom_group[gid] in shown:
+                m.geom_group[gid] = GRIPPER_GROUP
+        self._with_gripper.geomgroup[GRIPPER_GROUP] = 1
+        self._no_gripper.geomgroup[GRIPPER_GROUP] = 0
+        for opt in (self._with_gripper, self._no_gripper):
+            opt.sitegroup[:] = 0  # robosuite's grip-site markers are no part of the scene
 
     def depth(self) -> DepthView:
-        """Eye-in-hand metric z-depth with its pose (OpenCV axes) in the base frame."""
+        """Eye-in-hand metric z-depth with its pose (OpenCV axes) in the base frame.
+
+        The gripper is masked out (rendered invisible), as a real robot self-filters its
+        own fingers from its wrist camera: the Panda's fingertips hang ~1 cm below the
+        tool centre point, in view, and the runtime's localiser took them for an object.
+        """
         if self._depth is None:
             raise RuntimeError("scene was created without a depth renderer (depth_size=0)")
-        d = render(self._depth, self.data, self.eih_id).astype(np.float32)
+        d = self._render(self._depth, self.eih_id, self._no_gripper).astype(np.float32)
         pos, rot = cam.opencv_pose(self.data.cam_xpos[self.eih_id], self.data.cam_xmat[self.eih_id])
         r_base = self.data.xmat[self.base_id].reshape(3, 3)
         fovy = float(self.model.cam_fovy[self.eih_id])
