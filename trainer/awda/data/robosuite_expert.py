@@ -42,6 +42,14 @@ class ExpertParams:
     centre_steps: int = 30  # a phase that cannot reach its target moves on
 
 
+# Per robot: the Sawyer's short fingers hold a box best near its top, the Panda's
+# (measured: the bread slipped from it when grasped 1.5 cm below the top)
+ROBOT_PARAMS: dict[str, ExpertParams] = {
+    "panda": ExpertParams(grip_below_top=0.035),
+    "sawyer": ExpertParams(grip_below_top=0.015),
+}
+
+
 def _move(delta: np.ndarray, metres_per_unit: float, gain: float, limit: float) -> np.ndarray:
     """Straight-line command towards `delta`, scaled (not clipped) to components <= limit."""
     a = gain * np.asarray(delta, float) / metres_per_unit
@@ -55,6 +63,7 @@ class PickPlaceExpert:
     PHASES = ("above", "descend", "centre", "close", "lift", "carry", "lower", "release", "retreat")
 
     def __init__(self, task: str, params: ExpertParams = ExpertParams()):
+        """`params`: ROBOT_PARAMS[robot] for the robot the expert drives."""
         self.obj, self.bin = parse_task(task)
         self.p = params
         self.phase = 0

@@ -41,9 +41,9 @@ def robot_root(root: str | Path, robot: str) -> Path:
 
 def _expert_rollout(scene: PickPlaceScene, task: str, seed: int, cfg: DataConfig) -> tuple:
     from awda.data import rollout
-    from awda.data.robosuite_expert import PickPlaceExpert
+    from awda.data.robosuite_expert import ROBOT_PARAMS, PickPlaceExpert
 
-    expert = PickPlaceExpert(task)
+    expert = PickPlaceExpert(task, ROBOT_PARAMS[scene.robot])
 
     def stop(rec: Recording) -> bool:
         hits = np.flatnonzero(rec.success)

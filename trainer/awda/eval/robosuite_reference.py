@@ -17,7 +17,7 @@ def pick_place_reference(
     from awda.data.config import load_config
     from awda.data.mining import mine_object_in_gripper
     from awda.data.robosuite_cli import DEFAULT_CONFIG
-    from awda.data.robosuite_expert import PickPlaceExpert
+    from awda.data.robosuite_expert import ROBOT_PARAMS, PickPlaceExpert
 
     scene.task = task
     obs0 = scene.reset(seed)
@@ -26,7 +26,7 @@ def pick_place_reference(
         hits = np.flatnonzero(rec.success)
         return hits.size > 0 and rec.num_states - 1 >= hits[0] + steps_after_success
 
-    rec = rollout.run(scene, seed, PickPlaceExpert(task), stop=stop)
+    rec = rollout.run(scene, seed, PickPlaceExpert(task, ROBOT_PARAMS[scene.robot]), stop=stop)
     arrays = rec.arrays()
     mining = load_config(DEFAULT_CONFIG, "cpu").mining
     attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], mining)

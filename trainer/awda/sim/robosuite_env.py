@@ -31,6 +31,12 @@ from awda.sim.robosuite_camera import THIRD_PERSON
 
 OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")  # robosuite's order
 NUM_BINS = 4
+PLACEMENT_MARGIN = (0.05, 0.08)  # object sampling box inset from bin 1's walls (x, y), m
+# Placements are redrawn (same seeded generator) until no two objects sit within the
+# footprint of the Panda's open hand around either (x, y half-sizes, m): its palm spans
+# ~20 cm along the finger axis (base y) and landed on a tall box beside the short bread.
+HAND_FOOTPRINT = (0.06, 0.12)
+MAX_REDRAWS = 200
 EYE_IN_HAND_HEIGHT = 0.10  # wrist camera above the tool centre point (m), looking down
 # its field of view: robosuite's 75 degrees showed all four clustered objects and the
 # bin walls at once, and the localiser hopped between them while centring
@@ -108,6 +114,28 @@ def _make_env(robot: str):  # -> robosuite PickPlace subclass instance
         # would show in every image and contradict the (object, bin) tasks.
         def _construct_visual_objects(self) -> None:
             self.visual_objects = []
+
+        def _get_placement_initializer(self) -> None:
+            # robosuite's sampler, with the objects kept PLACEMENT_MARGIN from bin 1's
+            # walls (robosuite: 5 cm): the Panda's palm is ~20 cm wide along the finger
+            # axis and landed on a wall top when grasping the 5 cm bread beside it.
+            from robosuite.utils.placement_samplers import (
+                SequentialCompositeSampler,
+                UniformRandomSampler,
+            )
+
+            half = np.asarray(self.model.mujoco_arena.table_full_size[:2]) / 2
+            hx, hy = half - PLACEMENT_MARGIN
+            self.placement_initializer = SequentialCompositeSampler(name="ObjectSampler")
+            self.placement_initializer.append_sampler(
+                UniformRandomSampler(
+                    name="CollisionObjectSampler", mujoco_objects=self.objects,
+                    x_range=[-hx, hx], y_range=[-hy, hy], rotation=self.z_rotation,
+                    rotation_axis="z", ensure_object_boundary_in_range=True,
+                    ensure_valid_placement=True, reference_pos=self.bin1_pos,
+                    z_offset=self.z_offset, rng=self.rng,
+                )
+            )  # fmt: skip
 
     cfg = load_composite_controller_config(controller="BASIC", robot=ROBOTS[robot].name)
     arm = cfg["body_parts"]["right"]
@@ -231,8 +259,11 @@ class PickPlaceScene:
         self.rs_env.rng = rng
         for sampler in self.rs_env.placement_initializer.samplers.values():
             sampler.rng = rng
-        self.rs_env.reset()
-        mujoco.mj_forward(self.model, self.data)
+        for _ in range(MAX_REDRAWS):
+            self.rs_env.reset()
+            mujoco.mj_forward(self.model, self.data)
+            if self._graspable_placement():
+                break
         self.hold_orientation = self.eef_rotation()
         return self.observation()
 
@@ -240,6 +271,12 @@ class PickPlaceScene:
         """Orientation of the grip site in the base frame (3x3)."""
         r_base = self.data.xmat[self.base_id].reshape(3, 3)
         return r_base.T @ self.data.site_xmat[self.eef_site].reshape(3, 3)
+
+    def _graspable_placement(self) -> bool:
+        xy = np.array([self.object_position(o)[:2] for o in OBJECTS])
+        gap = np.abs(xy[:, None, :] - xy[None, :, :])
+        close = (gap[..., 0] < HAND_FOOTPRINT[0]) & (gap[..., 1] < HAND_FOOTPRINT[1])
+        return not close[~np.eye(len(OBJECTS), dtype=bool)].any()
 
     def observation(self) -> np.ndarray:
         """[tcp xyz, gripper opening, target object xyz] (base frame), laid out as
