@@ -106,6 +106,8 @@ class _Stepper:
 
 
 def _make_env(robot: str):  # -> robosuite PickPlace subclass instance
+    import logging
+
     from robosuite.controllers import load_composite_controller_config
     from robosuite.environments.manipulation.pick_place import PickPlace
 
@@ -137,6 +139,8 @@ def _make_env(robot: str):  # -> robosuite PickPlace subclass instance
                 )
             )  # fmt: skip
 
+    # robosuite warns on every env about controller parts these arms lack (legs, base...)
+    logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
     cfg = load_composite_controller_config(controller="BASIC", robot=ROBOTS[robot].name)
     arm = cfg["body_parts"]["right"]
     rot = [ROT_PER_UNIT] * 3
