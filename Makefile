@@ -8,6 +8,7 @@ SHELL := bash
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+ROBOSUITE := $(shell grep -o '"robosuite==[0-9.]*"' trainer/pyproject.toml | tr -d '"')
 APT_PACKAGES := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2
 export MUJOCO_GL := egl
 export PYOPENGL_PLATFORM := egl
@@ -39,6 +40,9 @@ $(STAMP): trainer/pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e 'trainer[dev]'
+	# robosuite pins mink (numpy < 2) for a robot we do not use: installed without its
+	# dependencies; the ones it needs are pinned in pyproject.toml.
+	$(PY) -m pip install -q --no-deps $(ROBOSUITE)
 	touch $@
 
 test: setup lint test-rust test-python test-e2e
