@@ -13,7 +13,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -145,13 +145,21 @@ def make_trajectory(
     scene: Scene, job: Job, seed: int, cfg: DataConfig, prov: dict
 ) -> Trajectory | None:
     """One rollout in variation `seed`, or None when an expert fails it."""
-    from awda.data import rollout
-    from awda.data.mining import mine_object_in_gripper
-
     if job.origin == "expert":
         rec, info = _expert_rollout(scene, job.task, seed, cfg)
     else:
         rec, info = _synth_rollout(scene, seed, cfg)
+    return trajectory_from_rollout(scene, job, seed, rec, info, cfg, prov)
+
+
+def trajectory_from_rollout(
+    scene: Any, job: Job, seed: int, rec: Any, info: dict, cfg: DataConfig, prov: dict
+) -> Trajectory | None:
+    """A recorded rollout (of any simulator's scene) mined, rendered and packed; None
+    when there was none."""
+    from awda.data import rollout
+    from awda.data.mining import mine_object_in_gripper
+
     if rec is None or rec.num_states < 2:
         return None
     arrays = rec.arrays()

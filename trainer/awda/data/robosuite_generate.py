@@ -19,7 +19,7 @@ import numpy as np
 
 from awda.data import generate
 from awda.data.config import DataConfig
-from awda.data.storage import ATTRIBUTE_NAMES, Trajectory
+from awda.data.storage import Trajectory
 
 if TYPE_CHECKING:
     from awda.data.rollout import Recording
@@ -97,34 +97,11 @@ class RobosuiteWorker(generate.Worker):
     def make_trajectory(
         self, scene: PickPlaceScene, job: generate.Job, seed: int
     ) -> Trajectory | None:
-        from awda.data import rollout
-        from awda.data.mining import mine_object_in_gripper
-
         if job.origin == "expert":
             rec, info = _expert_rollout(scene, job.task, seed, self.cfg)
         else:
             rec, info = _synth_rollout(scene, seed, self.cfg)
-        if rec is None or rec.num_states < 2:
-            return None
-        arrays = rec.arrays()
-        if job.origin == "expert":
-            attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], self.cfg.mining)
-        else:
-            attr = np.zeros(rec.num_states, np.uint8)  # TS never grasps (gripper open)
-        steps = rollout.frame_schedule(rec.num_states, self.cfg.max_frames)
-        return Trajectory(
-            task=job.task,
-            seed=seed,
-            origin=job.origin,
-            split=job.split,
-            frames=rollout.render_steps(scene, rec, steps),
-            frame_steps=steps,
-            attributes=attr[:, None],
-            camera=scene.camera_matrix.copy(),
-            attribute_names=list(ATTRIBUTE_NAMES),
-            provenance={**self.prov, "rollout": info},
-            **arrays,
-        )
+        return generate.trajectory_from_rollout(scene, job, seed, rec, info, self.cfg, self.prov)
 
 
 def worker_factory(robot: str) -> functools.partial:
