@@ -17,6 +17,10 @@ presets:
     <<: *common
     image_size: 112
     per_task: {train: 6, val: 2, eval: 4, synth: 3}
+  medium:  # what the shipped pick-place model was trained on (2-core box, ~25 min)
+    <<: *common
+    image_size: 112
+    per_task: {train: 30, val: 3, eval: 10, synth: 20}
   cpu:  # the issue's full set: 100 trajectories per task per robot
     <<: *common
     image_size: 112

@@ -1,7 +1,8 @@
 """The pick-place family end to end, tiny: both robots' data through `awda data robosuite`,
 `awda data check`, a held-out oracle episode through `awda eval` and `awda-run`, and a
-few training steps on the Panda's data whose model then runs a held-out episode from a
-Sawyer demo (the cross-robot path; a 6-step model is not expected to succeed)."""
+few training steps on Sawyer demos paired with Panda targets (`--demos`) whose model then
+runs a held-out episode on the Panda from a Sawyer demo (the cross-robot path; a 4-step
+model is not expected to succeed)."""
 
 from __future__ import annotations
 
@@ -69,12 +70,14 @@ def test_heldout_oracle_episode_through_the_runtime(tmp_path) -> None:
 
 
 @pytest.mark.skipif(RUNTIME is None, reason="awda-run is not built")
-def test_train_on_panda_then_run_from_a_sawyer_demo(root, tmp_path) -> None:
+def test_train_sawyer_demos_panda_targets_then_run(root, tmp_path) -> None:
     run = tmp_path / "run"
     rc = _awda("train", "--preset", "robosuite-quick", "--data", str(root / "panda"),
-               "--steps", "4", "--set", "val_every=4", "--set", "ckpt_every=4",
-               "--set", "data.val_samples=2", "--run-dir", str(run), "--no-generate")  # fmt: skip
+               "--demos", str(root / "sawyer"), "--steps", "4", "--set", "val_every=4",
+               "--set", "ckpt_every=4", "--set", "data.val_samples=2",
+               "--run-dir", str(run), "--no-generate")  # fmt: skip
     assert rc == 0
+    assert f"demo_root: {root / 'sawyer'}" in (run / "config.yaml").read_text()
     (model,) = (run / "export").glob("*.onnx")
     out = tmp_path / "eval"
     rc = _awda("eval", "--model", str(model), "--tasks", "pp-can-bin3", "--episodes", "1",

@@ -123,3 +123,36 @@ def test_unreadable_file_is_redrawn_with_a_warning(tmp_path) -> None:
     with pytest.warns(UserWarning, match="skipping a sample"):
         for i in range(10):
             assert ds[i]["demo"].shape[0] == 4
+
+
+def test_demos_from_another_root_pair_other_variations(tmp_path, monkeypatch) -> None:
+    """data.demo_root (another robot's demos): every demo is from it and never the
+    target's own slot seed, in training and validation pairs alike."""
+    targets = TrajectoryStore(write_dataset(tmp_path / "panda", tasks=2, train=3, synth=0))
+    demos = TrajectoryStore(write_dataset(tmp_path / "sawyer", tasks=2, train=3, synth=0))
+    cfg = load_config("quick", [f"data.demo_root={demos.root}"]).resolved()
+    ds = TrainPairs(targets, cfg, demos)
+    seen = []
+    real = ds.cache.get
+    monkeypatch.setattr(ds.cache, "get", lambda e: seen.append(e) or real(e))
+    for i in range(20):
+        seen.clear()
+        ds[i]
+        demo, target = seen
+        assert demos.root in demo.path.parents and targets.root in target.path.parents
+        assert demo.task == target.task and demo.seed != target.seed
+    val = FixedPairs(targets, cfg, "val", 6, demo_store=demos)
+    assert len(val) == 6
+    for demo, target in val.pairs:
+        assert demos.root in demo.path.parents and demo.seed != target.seed
+    assert val[0]["demo"].shape[0] == cfg.model.frames
+
+
+def test_heldout_task_among_the_demos_is_refused(tmp_path) -> None:
+    targets = TrajectoryStore(write_dataset(tmp_path / "a", tasks=1, train=2, val=0, synth=0))
+    root = write_dataset(tmp_path / "b", tasks=1, train=2, val=0, synth=0)
+    leak = make_trajectory(0, 99, "train")
+    leak.task = HELDOUT_TASKS[0]
+    save_trajectory(leak, root)
+    with pytest.raises(ValueError, match="held-out"):
+        TrainPairs(targets, load_config("quick").resolved(), TrajectoryStore(root))

@@ -31,6 +31,9 @@ class ExpertParams:
     above_tolerance: float = 0.005
     slow: float = 0.5  # largest action component while descending / lowering
     hover: float = 0.10  # above the object's top before descending (m)
+    # lowest tcp height (base frame) of the approach: the cereal box stands 15 cm tall
+    # (top ~0.065) and the open hand crossing bin 1 lower knocked it onto the bread
+    travel_height: float = 0.13
     grip_below_top: float = 0.015  # tcp this far below the object's top, not below centre
     close_steps: int = 12  # gripper closing time before lifting
     carry_height: float = 0.30  # tcp above the bin floor while carrying (m)
@@ -85,7 +88,7 @@ class PickPlaceExpert:
         top, bottom = scene.object_extent(self.obj)
         floor = scene.bin_centre(self.bin)
         if name == "above":
-            return np.array([obj[0], obj[1], obj[2] + top + p.hover]), -1.0
+            return np.array([obj[0], obj[1], max(obj[2] + top + p.hover, p.travel_height)]), -1.0
         if name in ("descend", "centre"):
             if self.grip is None:
                 self.grip = np.array([obj[0], obj[1], obj[2] + max(0.0, top - p.grip_below_top)])

@@ -17,13 +17,12 @@ from awda.train.config import load_config
 
 def _real_inputs(cfg: Any, count: int) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
     """(demo, obs) pairs from validation data (no augmentation) and the data's camera."""
-    from awda.data.storage import TrajectoryStore
-    from awda.train.samples import FixedPairs
+    from awda.train.samples import FixedPairs, open_stores
 
-    store = TrajectoryStore(cfg.data.root)
-    pairs = FixedPairs(store, cfg, "val", count)
+    store, demos = open_stores(cfg)
+    pairs = FixedPairs(store, cfg, "val", count, demo_store=demos)
     if not len(pairs):
-        pairs = FixedPairs(store, cfg, "train", count)
+        pairs = FixedPairs(store, cfg, "train", count, demo_store=demos)
     inputs, camera = [], None
     for i in range(len(pairs)):
         s = pairs[i]

@@ -17,6 +17,9 @@ def _has_training_data(root: Path) -> bool:
 def _ensure_data(cfg, args: argparse.Namespace) -> None:  # noqa: ANN001
     """Write synthetic data or generate Meta-World data when the root has none."""
     root = Path(cfg.data.root)
+    demos = cfg.data.demo_root
+    if demos and not _has_training_data(Path(demos)):
+        raise SystemExit(f"no training demonstrations at {demos} (data.demo_root)")
     if _has_training_data(root):
         return
     if args.synthetic:
@@ -70,7 +73,9 @@ def cmd_train(args: argparse.Namespace) -> int:
     from awda.train.config import load_config
 
     overrides = list(args.set or [])
-    for key, val in (("data.root", args.data), ("steps", args.steps), ("ablation", args.ablation)):
+    pairs = [("data.root", args.data), ("data.demo_root", args.demos)]
+    pairs += [("steps", args.steps), ("ablation", args.ablation)]
+    for key, val in pairs:
         if val is not None:
             overrides.append(f"{key}={val}")
     cfg = load_config(args.preset, overrides).resolved()
@@ -124,6 +129,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="override a setting, e.g. --set loss.attr_weight=0.05 (repeatable)",
     )
     p.add_argument("--data", default=None, help="data root (overrides data.root)")
+    p.add_argument(
+        "--demos", default=None, help="demonstrations' data root (overrides data.demo_root)"
+    )
     p.add_argument("--steps", type=int, default=None)
     p.add_argument(
         "--ablation", default=None, help="full, no_adm, no_ts, single_head, only_waypoints"

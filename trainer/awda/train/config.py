@@ -30,6 +30,9 @@ def presets_dir() -> Path:
 @dataclass
 class DataConfig:
     root: str = "data/metaworld"
+    # Demonstrations from another root (another robot's, same tasks and slot seeds);
+    # None: demo and target both come from `root`.
+    demo_root: str | None = None
     # Data-helper preset that `awda train` generates when `root` is missing (None: never).
     generate_preset: str | None = "cpu"
     use_ts: bool = True  # trajectory synthesis; off = the "no additional data" ablation

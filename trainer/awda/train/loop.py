@@ -20,7 +20,7 @@ from awda.train.config import Config, save_config
 from awda.train.logs import RunLogger
 from awda.train.loss import waypoint_loss
 from awda.train.metrics import evaluate
-from awda.train.samples import FixedPairs, StepBatches, TrainPairs
+from awda.train.samples import FixedPairs, StepBatches, TrainPairs, open_stores
 
 
 def _init_depth(model: WaypointNet, data: TrainPairs) -> None:
@@ -57,13 +57,13 @@ def _loader(ds: torch.utils.data.Dataset, cfg: Config, **kw: Any) -> torch.utils
 
 
 def validation_loaders(
-    store: TrajectoryStore, cfg: Config
+    store: TrajectoryStore, cfg: Config, demo_store: TrajectoryStore | None = None
 ) -> dict[str, torch.utils.data.DataLoader]:
     """`val` (held-out variations of training tasks) and `eval` (held-out tasks, monitoring
     only: nothing is selected by it)."""
     out = {}
     for split in ("val", "eval"):
-        ds = FixedPairs(store, cfg, split, cfg.data.val_samples)
+        ds = FixedPairs(store, cfg, split, cfg.data.val_samples, demo_store=demo_store)
         if len(ds):
             out[split] = torch.utils.data.DataLoader(
                 ds, batch_size=cfg.batch_size, generator=_own_generator(cfg)
@@ -77,8 +77,8 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
     dist = ddp.setup(cfg.device)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed + dist.rank)
-    store = TrajectoryStore(cfg.data.root)
-    data = TrainPairs(store, cfg)
+    store, demo_store = open_stores(cfg)
+    data = TrainPairs(store, cfg, demo_store)
     model = WaypointNet(cfg.model)
     state = load_latest(run_dir / "checkpoints")
     step = 0
@@ -111,7 +111,7 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
             else f"run {run_dir}: {count_parameters(model) / 1e6:.2f} M params, "
             f"{data.summary()['tasks']} tasks, {len(data.synth)} TS trajectories"
         )
-    val = validation_loaders(store, cfg) if dist.main else {}
+    val = validation_loaders(store, cfg, demo_store) if dist.main else {}
     batches = iter(
         _loader(data, cfg, batch_sampler=StepBatches(step, cfg.batch_size, dist.rank, dist.world))
     )

@@ -1,9 +1,11 @@
 """Training and validation samples: (demo frames, o1, camera, start, ground-truth points).
 
 A task-driven sample pairs two different trajectories of one task (demo, target); a TS
-sample pairs a synthesized trajectory with itself and is routed to head 1. Everything a
-sample draws comes from a generator seeded by (seed, index), so a run is reproducible and
-resumes exactly.
+sample pairs a synthesized trajectory with itself and is routed to head 1. The demo may
+come from another data root (`data.demo_root`: another robot's demonstrations, as in the
+pick-place family, Sawyer demos -> Panda targets); it is then never the target's own
+variation (slot seed). Everything a sample draws comes from a generator seeded by
+(seed, index), so a run is reproducible and resumes exactly.
 """
 
 from __future__ import annotations
@@ -48,6 +50,44 @@ def interaction_point(traj: Trajectory) -> np.ndarray:
     """The first grasp point when the trajectory grasps, else its final tcp (DESIGN.md)."""
     on = np.flatnonzero(traj.attributes[:, 0]) if traj.attributes.shape[1] else []
     return traj.tcp[on[0] if len(on) else -1].astype(np.float32)
+
+
+def open_stores(cfg: Config) -> tuple[TrajectoryStore, TrajectoryStore | None]:
+    """(targets, demos) of a config; demos None: they come from the targets' own store."""
+    demos = TrajectoryStore(cfg.data.demo_root) if cfg.data.demo_root else None
+    return TrajectoryStore(cfg.data.root), demos
+
+
+def _by_task(store: TrajectoryStore, split: str) -> dict[str, list[Entry]]:
+    by_task: dict[str, list[Entry]] = {}
+    for e in store.entries(split=split, origin="expert"):
+        by_task.setdefault(e.task, []).append(e)
+    return by_task
+
+
+def _pairable(targets: dict[str, list[Entry]], demos: dict[str, list[Entry]]) -> list[str]:
+    """Tasks with a target and a demo of another variation (sorted)."""
+    out = []
+    for task, ts in sorted(targets.items()):
+        seeds = {e.seed for e in demos.get(task, [])}
+        if len(seeds) >= 2 or (seeds and seeds != {e.seed for e in ts}):
+            out.append(task)
+    return out
+
+
+def draw_pair(
+    demos: list[Entry], targets: list[Entry], rng: np.random.Generator
+) -> tuple[Entry, Entry]:
+    """(demo, target) of one task from different variations (different slot seeds)."""
+    if demos is targets:
+        a, b = rng.choice(len(targets), 2, replace=False)
+        return demos[a], targets[b]
+    seeds = {e.seed for e in demos}
+    if len(seeds) == 1:  # the one demoed variation cannot be its own target
+        targets = [e for e in targets if e.seed not in seeds]
+    target = targets[rng.integers(len(targets))]
+    others = [e for e in demos if e.seed != target.seed]
+    return others[rng.integers(len(others))], target
 
 
 class _Cache:
@@ -98,20 +138,24 @@ def _sample(
 class TrainPairs(torch.utils.data.Dataset):
     """Index i -> a random training sample drawn with a generator seeded by (seed, i)."""
 
-    def __init__(self, store: TrajectoryStore, cfg: Config) -> None:
+    def __init__(
+        self, store: TrajectoryStore, cfg: Config, demo_store: TrajectoryStore | None = None
+    ) -> None:
+        """`demo_store`: where demos come from (None: `store`, the targets' own)."""
         self.cfg, self.cache = cfg, _Cache(store, cfg.data.cache_mb)
-        by_task: dict[str, list[Entry]] = {}
-        for e in store.entries(split="train", origin="expert"):
-            by_task.setdefault(e.task, []).append(e)
-        self.tasks = {t: es for t, es in sorted(by_task.items()) if len(es) >= 2}
+        by_task = _by_task(store, "train")
+        demo_by_task = by_task if demo_store is None else _by_task(demo_store, "train")
+        names = _pairable(by_task, demo_by_task)
+        self.tasks = {t: by_task[t] for t in names}
+        self.demos = {t: demo_by_task[t] for t in names}
         synth = store.entries(split="train", origin="synth")
         self.synth = synth if cfg.data.use_ts else []
         # every listed file counts, even one that is never drawn
-        leaked = (set(by_task) | {e.task for e in synth}) & set(HELDOUT_TASKS)
+        leaked = (set(by_task) | set(demo_by_task) | {e.task for e in synth}) & set(HELDOUT_TASKS)
         if leaked:
             raise ValueError(f"held-out tasks in the training data: {sorted(leaked)}")
         if not self.tasks:
-            raise ValueError(f"{store.root}: no training task with >= 2 expert trajectories")
+            raise ValueError(f"{store.root}: no training task with demos of 2 variations")
         self.task_names = list(self.tasks)
         self.bad = 0
 
@@ -135,17 +179,16 @@ class TrainPairs(torch.utils.data.Dataset):
         if self.synth and rng.random() < self.cfg.data.ts_fraction:
             traj = self.cache.get(self.synth[rng.integers(len(self.synth))])
             return _sample(traj, traj, TS_HEAD, self.cfg, rng)
-        entries = self.tasks[self.task_names[rng.integers(len(self.task_names))]]
-        a, b = rng.choice(len(entries), 2, replace=False)
-        return _sample(
-            self.cache.get(entries[a]), self.cache.get(entries[b]), TASK_HEAD, self.cfg, rng
-        )
+        task = self.task_names[rng.integers(len(self.task_names))]
+        demo, target = draw_pair(self.demos[task], self.tasks[task], rng)
+        return _sample(self.cache.get(demo), self.cache.get(target), TASK_HEAD, self.cfg, rng)
 
     def summary(self) -> dict[str, Any]:
         """Data counts for the manifest."""
         return {
             "tasks": len(self.tasks),
             "trajectories": sum(map(len, self.tasks.values())),
+            "demo_trajectories": sum(map(len, self.demos.values())),
             "synthesized": len(self.synth),
             "heldout_tasks": list(HELDOUT_TASKS),
         }
@@ -155,26 +198,34 @@ class FixedPairs(torch.utils.data.Dataset):
     """A fixed list of unaugmented (demo, target) pairs of one split, for validation."""
 
     def __init__(
-        self, store: TrajectoryStore, cfg: Config, split: str, count: int, seed: int = 1234
+        self,
+        store: TrajectoryStore,
+        cfg: Config,
+        split: str,
+        count: int,
+        seed: int = 1234,
+        demo_store: TrajectoryStore | None = None,
     ) -> None:
+        """`demo_store`: where demos come from (None: `store`)."""
         self.cfg, self.store = cfg, store
-        by_task: dict[str, list[Entry]] = {}
-        for e in store.entries(split=split, origin="expert"):
-            by_task.setdefault(e.task, []).append(e)
-        tasks = sorted(t for t, es in by_task.items() if len(es) >= 2)
+        self.demo_store = store if demo_store is None else demo_store
+        by_task = _by_task(store, split)
+        demo_by_task = by_task if demo_store is None else _by_task(demo_store, split)
+        tasks = _pairable(by_task, demo_by_task)
         rng = np.random.default_rng(seed)
         self.pairs: list[tuple[Entry, Entry]] = []
         for i in range(count if tasks else 0):  # round robin over tasks: every task counts
-            es = by_task[tasks[i % len(tasks)]]
-            a, b = rng.choice(len(es), 2, replace=False)
-            self.pairs.append((es[a], es[b]))
+            task = tasks[i % len(tasks)]
+            self.pairs.append(draw_pair(demo_by_task[task], by_task[task], rng))
 
     def __len__(self) -> int:
         return len(self.pairs)
 
     def __getitem__(self, index: int) -> dict[str, Any]:
-        demo, target = (self.store.load(e) for e in self.pairs[index])
-        return _sample(demo, target, TASK_HEAD, self.cfg, None)
+        demo, target = self.pairs[index]
+        return _sample(
+            self.demo_store.load(demo), self.store.load(target), TASK_HEAD, self.cfg, None
+        )
 
 
 class StepBatches(torch.utils.data.Sampler):
