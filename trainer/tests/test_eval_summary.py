@@ -48,6 +48,17 @@ def test_errors_over_episodes_then_over_checkpoints():
     assert s["per_checkpoint"]["b"]["easy"] == 1.0
     md = to_markdown(summarise(rows))
     assert "easy" in md and "per checkpoint" in md
+    assert "| pick-place |" not in md  # no pick-place task ran
+
+
+def test_pick_place_group_beside_the_paper():
+    rows = [_row("a", "pp-can-bin2", i, i < 3) for i in range(4)]
+    rows += [_row("a", "pp-can-bin3", i, i < 1) for i in range(4)]
+    s = summarise(rows)["model"]
+    pp = s["groups"]["pick-place"]
+    assert pp["mean"] == 0.5 and pp["paper"] == {"awda_full1": 1.00, "t_osil": 0.10}
+    md = to_markdown(summarise(rows))
+    assert "| pick-place | 0.50 ± " in md and "| easy |" not in md and "robosuite" in md
 
 
 def test_results_file_appends_resumes_and_survives_a_torn_line(tmp_path):

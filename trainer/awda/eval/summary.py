@@ -1,6 +1,8 @@
-"""Success tables: per task and easy / hard / all / sweep-into, mean ± standard error,
-beside the paper's numbers (METHOD.md). With one checkpoint the error is over episodes;
-with several it is over the checkpoints' means, as the paper reports it."""
+"""Success tables: per task and easy / hard / all / sweep-into (Meta-World) and the
+held-out pick-place pair (robosuite), mean ± standard error, beside the paper's numbers
+(METHOD.md); a group none of whose tasks ran is left out of the tables. With one checkpoint the
+error is over episodes; with several it is over the checkpoints' means, as the paper
+reports it."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
 
+from awda.data.robosuite_tasks import PP_HELDOUT_TASKS
 from awda.link.manifest import write_atomic
 
 EASY = ("button-press-v3", "pick-place-wall-v3")
@@ -19,16 +22,23 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "hard": HARD,
     "all": EASY + HARD,
     "sweep-into": ("sweep-into-v3",),
+    "pick-place": PP_HELDOUT_TASKS,
 }
 # METHOD.md's table (Meta-World v2, mujoco-py): AWDA Full-1 / T-OSIL / OSVI-WM.
 PAPER = {
     "easy": {"awda_full1": 0.66, "t_osil": 0.50, "later_best": 0.96},
     "hard": {"awda_full1": 0.30, "t_osil": 0.07, "later_best": 0.715},
     "all": {"awda_full1": 0.48, "t_osil": 0.28, "later_best": 0.838},
+    # the pick-place family's held-out pair (Sawyer demos, Panda execution): no OSVI-WM
+    "pick-place": {"awda_full1": 1.00, "t_osil": 0.10},
 }
 CAVEAT = (
     "Paper numbers: Meta-World v2 (mujoco-py), 20 episodes per task per snapshot, "
     "standard errors over snapshots. Ours: Meta-World v3 (mujoco 3.3.0)."
+)
+PP_CAVEAT = (
+    "Pick-place: the paper's T-OSIL benchmark scenes; ours are robosuite 1.5.2's bins "
+    "scene (mujoco 3.3.0), Sawyer demos, Panda execution through awda-run."
 )
 
 
@@ -99,8 +109,15 @@ def _fmt(mu: float, se: float) -> str:
     return "n/a" if math.isnan(mu) else f"{mu:.2f} ± {se:.2f}"
 
 
+def _shown_groups(summary: dict[str, Any]) -> list[str]:
+    """Groups with a member task in some mode (a Meta-World run shows no pick-place row)."""
+    tasks = {t for m in summary.values() for t in m["tasks"]}
+    return [g for g, members in GROUPS.items() if tasks & set(members)]
+
+
 def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> str:
     lines = ["# Held-out evaluation", ""]
+    shown = _shown_groups(summary)
     for k, v in (meta or {}).items():
         lines.append(f"- {k}: {v}")
     modes = sorted(summary)
@@ -119,7 +136,7 @@ def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> 
         "| group | " + " | ".join(modes) + " | paper AWDA Full-1 | T-OSIL | OSVI-WM |",
         "|---|" + "---|" * (len(modes) + 3),
     ]
-    for g in GROUPS:
+    for g in shown:
         cells = [
             _fmt(summary[m]["groups"][g]["mean"], summary[m]["groups"][g]["se"]) for m in modes
         ]
@@ -133,13 +150,14 @@ def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> 
                 "",
                 f"{m}, per checkpoint:",
                 "",
-                "| checkpoint | " + " | ".join(GROUPS) + " |",
-                "|---|" + "---|" * len(GROUPS),
+                "| checkpoint | " + " | ".join(shown) + " |",
+                "|---|" + "---|" * len(shown),
             ]
             for ck, groups in per.items():
-                cells = ["n/a" if math.isnan(v) else f"{v:.2f}" for v in groups.values()]
+                cells = ["n/a" if math.isnan(groups[g]) else f"{groups[g]:.2f}" for g in shown]
                 lines.append(f"| {ck} | " + " | ".join(cells) + " |")
-    lines += ["", CAVEAT, "", "Failure reasons:", ""]
+    caveats = [c for g, c in (("all", CAVEAT), ("pick-place", PP_CAVEAT)) if g in shown]
+    lines += ["", *caveats, "", "Failure reasons:", ""]
     for m in modes:
         f = summary[m]["failures"]
         lines.append(

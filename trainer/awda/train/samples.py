@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from awda.data.splits import HELDOUT_TASKS
+from awda.data.robosuite_tasks import PP_HELDOUT_TASKS, is_pick_place
+from awda.data.splits import ALL_HELDOUT_TASKS, HELDOUT_TASKS
 from awda.data.storage import CorruptTrajectoryError, Entry, Trajectory, TrajectoryStore
 from awda.train.augment import augment_clip, fold_into_camera, resize, to_float, to_uint8
 from awda.train.config import Config
@@ -151,7 +152,9 @@ class TrainPairs(torch.utils.data.Dataset):
         synth = store.entries(split="train", origin="synth")
         self.synth = synth if cfg.data.use_ts else []
         # every listed file counts, even one that is never drawn
-        leaked = (set(by_task) | set(demo_by_task) | {e.task for e in synth}) & set(HELDOUT_TASKS)
+        leaked = (set(by_task) | set(demo_by_task) | {e.task for e in synth}) & set(
+            ALL_HELDOUT_TASKS
+        )
         if leaked:
             raise ValueError(f"held-out tasks in the training data: {sorted(leaked)}")
         if not self.tasks:
@@ -190,7 +193,9 @@ class TrainPairs(torch.utils.data.Dataset):
             "trajectories": sum(map(len, self.tasks.values())),
             "demo_trajectories": sum(map(len, self.demos.values())),
             "synthesized": len(self.synth),
-            "heldout_tasks": list(HELDOUT_TASKS),
+            "heldout_tasks": list(
+                PP_HELDOUT_TASKS if any(map(is_pick_place, self.tasks)) else HELDOUT_TASKS
+            ),
         }
 
 
