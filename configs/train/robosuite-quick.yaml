@@ -1,5 +1,6 @@
 # Smoke test of training on pick-place data (the quick preset's tiny model).
 # Data: awda data robosuite --split all --origin both --preset small --out data/robosuite-small
+# Sawyer demonstrations, Panda targets (the paper's pairing).
 preset: robosuite-quick
 steps: 150
 batch_size: 8
@@ -18,6 +19,7 @@ model:
   hidden: 64
 data:
   root: data/robosuite-small/panda
+  demo_root: data/robosuite-small/sawyer
   generate_preset: null
   num_workers: 0
   val_samples: 16
