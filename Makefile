@@ -14,7 +14,7 @@ export MUJOCO_GL := egl
 export PYOPENGL_PLATFORM := egl
 CARGO := cargo
 
-.PHONY: help setup apt test test-rust test-python test-e2e lint demo train eval bench
+.PHONY: help setup apt test test-rust test-python test-e2e lint demo train eval bench train-pick-place eval-pick-place
 
 help:
 	@echo "make demo   the shipped model does a held-out task through awda-run"
@@ -22,6 +22,7 @@ help:
 	@echo "make train  data (if missing), then the cpu preset, then ONNX export"
 	@echo "make eval   held-out evaluation of a model (MODEL=...)"
 	@echo "make bench  the benchmarks of docs/BENCHMARKS.md"
+	@echo "make train-pick-place / eval-pick-place  the robosuite family (Sawyer demos, Panda)"
 
 setup: apt $(STAMP)
 
@@ -77,6 +78,19 @@ demo: setup
 
 train: setup
 	$(PY) -m awda.cli train --preset cpu --make
+
+# The pick-place family: Sawyer demos (expert only) + Panda targets and TS, then the
+# robosuite-cpu preset (resumable: reruns skip existing files and checkpoints).
+PP_DATA := $(or $(DATA),data/robosuite)
+train-pick-place: setup
+	MUJOCO_GL=egl $(PY) -m awda.cli data robosuite --robot panda --split all --preset medium --workers 2 --out $(PP_DATA) || test $$? -eq 1
+	for s in train val eval; do MUJOCO_GL=egl $(PY) -m awda.cli data robosuite --robot sawyer --split $$s --origin expert --preset medium --workers 2 --out $(PP_DATA) || test $$? -eq 1 || exit 1; done
+	$(PY) -m awda.cli train --preset robosuite-cpu --data $(PP_DATA)/panda --demos $(PP_DATA)/sawyer
+
+eval-pick-place: setup
+	$(CARGO) build --release -p awda-run
+	MUJOCO_GL=egl $(PY) -m awda.cli eval --model $(or $(MODEL),models/robosuite-cpu.onnx) --oracle --tasks pick-place \
+	  --episodes $(or $(EPISODES),50) --seed 0 --workers 2 --data $(PP_DATA)/sawyer --out $(or $(OUT),out/eval-pick-place)
 
 eval: setup
 	$(CARGO) build --release -p awda-run
