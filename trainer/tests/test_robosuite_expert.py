@@ -29,3 +29,16 @@ def test_expert_places_the_object_in_the_target_bin(robot: str) -> None:
     assert on.size > 10
     lift = arrays["tcp"][on[0] : on[-1] + 1, 2]
     assert lift.max() - arrays["tcp"][on[0], 2] > 0.1  # carried up while labelled
+
+
+def test_panda_approach_clears_the_cereal_box() -> None:
+    """Variation 1 puts the bread beside the 15 cm cereal box: an approach lower than
+    `travel_height` knocked the box onto the bread and the fingers landed on it."""
+    from awda.data import rollout
+    from awda.data.robosuite_expert import ROBOT_PARAMS, PickPlaceExpert
+    from awda.sim.robosuite_env import PickPlaceScene
+
+    task = "pp-bread-bin0"
+    with PickPlaceScene("panda", image_size=32, depth_size=0, task=task) as scene:
+        rec = rollout.run(scene, 1, PickPlaceExpert(task, ROBOT_PARAMS["panda"]))
+        assert any(rec.success)
