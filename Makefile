@@ -89,7 +89,7 @@ train-pick-place: setup
 
 eval-pick-place: setup
 	$(CARGO) build --release -p awda-run
-	MUJOCO_GL=egl $(PY) -m awda.cli eval --model $(or $(MODEL),models/robosuite-cpu.onnx) --oracle --tasks pick-place \
+	MUJOCO_GL=egl $(PY) -m awda.cli eval --model $(or $(MODEL),$(error set MODEL=path/to/model.onnx, e.g. the newest of runs/robosuite-cpu/export)) --oracle --tasks pick-place \
 	  --episodes $(or $(EPISODES),50) --seed 0 --workers 2 --data $(PP_DATA)/sawyer --out $(or $(OUT),out/eval-pick-place)
 
 eval: setup
