@@ -48,16 +48,21 @@ def test_pairs_and_ts_routing(store: TrajectoryStore) -> None:
     assert all(int(no_ts[i]["head"]) == 0 for i in range(30))
 
 
-def test_task_pairs_use_different_trajectories(store: TrajectoryStore, monkeypatch) -> None:
-    cfg = load_config("quick", ["data.ts_fraction=0.0"]).resolved()
-    ds = TrainPairs(store, cfg)
-    seen = []
+def _drawn_pairs(ds: TrainPairs, monkeypatch, count: int = 20) -> list:
+    """The (demo, target) entries that `count` training draws loaded."""
+    seen, pairs = [], []
     real = ds.cache.get
     monkeypatch.setattr(ds.cache, "get", lambda e: seen.append(e) or real(e))
-    for i in range(20):
+    for i in range(count):
         seen.clear()
         ds[i]
-        demo, target = seen
+        pairs.append(tuple(seen))
+    return pairs
+
+
+def test_task_pairs_use_different_trajectories(store: TrajectoryStore, monkeypatch) -> None:
+    cfg = load_config("quick", ["data.ts_fraction=0.0"]).resolved()
+    for demo, target in _drawn_pairs(TrainPairs(store, cfg), monkeypatch):
         assert demo.task == target.task and demo.seed != target.seed
 
 
@@ -131,14 +136,7 @@ def test_demos_from_another_root_pair_other_variations(tmp_path, monkeypatch) ->
     targets = TrajectoryStore(write_dataset(tmp_path / "panda", tasks=2, train=3, synth=0))
     demos = TrajectoryStore(write_dataset(tmp_path / "sawyer", tasks=2, train=3, synth=0))
     cfg = load_config("quick", [f"data.demo_root={demos.root}"]).resolved()
-    ds = TrainPairs(targets, cfg, demos)
-    seen = []
-    real = ds.cache.get
-    monkeypatch.setattr(ds.cache, "get", lambda e: seen.append(e) or real(e))
-    for i in range(20):
-        seen.clear()
-        ds[i]
-        demo, target = seen
+    for demo, target in _drawn_pairs(TrainPairs(targets, cfg, demos), monkeypatch):
         assert demos.root in demo.path.parents and targets.root in target.path.parents
         assert demo.task == target.task and demo.seed != target.seed
     val = FixedPairs(targets, cfg, "val", 6, demo_store=demos)
