@@ -84,7 +84,7 @@ train: setup
 PP_DATA := $(or $(DATA),data/robosuite)
 train-pick-place: setup
 	MUJOCO_GL=egl $(PY) -m awda.cli data robosuite --robot panda --split all --preset medium --workers 2 --out $(PP_DATA) || test $$? -eq 1
-	for s in train val eval; do MUJOCO_GL=egl $(PY) -m awda.cli data robosuite --robot sawyer --split $$s --origin expert --preset medium --workers 2 --out $(PP_DATA) || test $$? -eq 1 || exit 1; done
+	MUJOCO_GL=egl $(PY) -m awda.cli data robosuite --robot sawyer --split all --origin expert --preset medium --workers 2 --out $(PP_DATA) || test $$? -eq 1
 	$(PY) -m awda.cli train --preset robosuite-cpu --data $(PP_DATA)/panda --demos $(PP_DATA)/sawyer
 
 eval-pick-place: setup

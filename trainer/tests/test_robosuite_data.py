@@ -40,6 +40,28 @@ def test_heldout_pair_only_in_the_eval_pool() -> None:
     assert splits.tasks_for_split("train", family="pick-place") == rt.PP_TRAIN_TASKS
 
 
+@pytest.mark.parametrize(
+    ("split", "origin", "parts"),
+    [
+        (
+            "all",
+            None,
+            {("train", "expert"), ("train", "synth"), ("val", "expert"), ("eval", "expert")},
+        ),
+        ("all", "expert", {("train", "expert"), ("val", "expert"), ("eval", "expert")}),
+        ("all", "synth", {("train", "synth")}),
+        ("train", None, {("train", "expert")}),
+        ("train", "both", {("train", "expert"), ("train", "synth")}),
+    ],
+)
+def test_origin_narrows_the_parts(split: str, origin: str | None, parts: set) -> None:
+    """`--split all` makes every part unless `--origin` narrows it (it used to ignore it)."""
+    from awda.data.robosuite_cli import plan
+
+    jobs = plan(_args(split=split, origin=origin), _cfg())
+    assert {(j.split, j.origin) for j in jobs} == parts
+
+
 @pytest.mark.parametrize(("split", "origin"), [("train", "expert"), ("train", "synth"),
                                                ("val", "expert")])  # fmt: skip
 def test_heldout_pair_refused_for_training(split: str, origin: str) -> None:

@@ -14,9 +14,12 @@ ALL_PARTS = (
 
 
 def _parts(args: argparse.Namespace) -> list[tuple[str, str, str]]:
+    """(split, origin, per_task key) to generate. `--origin` defaults to everything for
+    `--split all` and to expert for one split; given, it narrows either."""
+    origin = args.origin or ("both" if args.split == "all" else "expert")
     if args.split == "all":
-        return list(ALL_PARTS)
-    origins = ["expert", "synth"] if args.origin == "both" else [args.origin]
+        return [p for p in ALL_PARTS if origin in ("both", p[1])]
+    origins = ["expert", "synth"] if origin == "both" else [origin]
     return [(args.split, o, "synth" if o == "synth" else args.split) for o in origins]
 
 
@@ -176,7 +179,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     g = sub.add_parser("metaworld", help="generate Meta-World expert / TS trajectories")
     _add_common(g)
     g.add_argument("--split", choices=["train", "val", "eval", "all"], required=True)
-    g.add_argument("--origin", choices=["expert", "synth", "both"], default="expert")
+    g.add_argument("--origin", choices=["expert", "synth", "both"], default=None,
+                   help="default: both with --split all, else expert")  # fmt: skip
     g.add_argument(
         "--per-task", type=int, default=None, help="trajectories per task (default: the preset's)"
     )

@@ -121,7 +121,8 @@ def register_robosuite(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--robot", type=_robots, default=["sawyer", "panda"],
                    help="sawyer, panda, a comma list or both (default both)")  # fmt: skip
     g.add_argument("--split", choices=["train", "val", "eval", "all"], required=True)
-    g.add_argument("--origin", choices=["expert", "synth", "both"], default="expert")
+    g.add_argument("--origin", choices=["expert", "synth", "both"], default=None,
+                   help="default: both with --split all, else expert")  # fmt: skip
     g.add_argument("--per-task", type=int, default=None)
     g.add_argument("--out", required=True, help="data root; each robot writes OUT/<robot>")
     g.add_argument("--shard", type=_shard, default=(0, 1), help="i/n: run shard i of n")
