@@ -116,16 +116,17 @@ def _expert_rollout(scene: Scene, task: str, seed: int, cfg: DataConfig) -> tupl
     return rec, {"controller": type(policy).__name__, "first_success": int(hits[0])}
 
 
-def _synth_rollout(scene: Scene, seed: int, cfg: DataConfig) -> tuple:
+def synth_rollout(
+    scene: Scene, seed: int, cfg: DataConfig, key: str, low: np.ndarray, high: np.ndarray
+) -> tuple:
+    """A TS rollout through 1-3 targets drawn in the box [low, high] (tcp frame)."""
     import zlib
 
     from awda.data import rollout, synth
 
-    # The TS path comes from the scene's seed and the task (else slot i would follow the
-    # same path in all 45 tasks); crc32 is stable across processes, unlike hash().
-    rng = np.random.default_rng([seed, zlib.crc32(scene.task.encode()), 0x75])
-    u = scene.env.unwrapped
-    low, high = synth.reachable_box(u.mocap_low, u.mocap_high)
+    # The TS path comes from the scene's seed and `key` (the task: else slot i would
+    # follow the same path in all 45 tasks); crc32 is stable across processes, unlike hash().
+    rng = np.random.default_rng([seed, zlib.crc32(key.encode()), 0x75])
     ctrl = synth.WaypointController(synth.sample_targets(rng, cfg.synth, low, high), cfg.synth)
     rec = rollout.run(
         scene,
@@ -139,6 +140,14 @@ def _synth_rollout(scene: Scene, seed: int, cfg: DataConfig) -> tuple:
         "targets": ctrl.targets.round(5).tolist(),
         "reached": ctrl.reached,
     }
+
+
+def _synth_rollout(scene: Scene, seed: int, cfg: DataConfig) -> tuple:
+    from awda.data import synth
+
+    u = scene.env.unwrapped
+    low, high = synth.reachable_box(u.mocap_low, u.mocap_high)
+    return synth_rollout(scene, seed, cfg, scene.task, low, high)
 
 
 def make_trajectory(

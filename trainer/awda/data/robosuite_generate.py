@@ -11,7 +11,6 @@ object placement for both robots.
 from __future__ import annotations
 
 import functools
-import zlib
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -58,20 +57,8 @@ def _expert_rollout(scene: PickPlaceScene, task: str, seed: int, cfg: DataConfig
 
 
 def _synth_rollout(scene: PickPlaceScene, seed: int, cfg: DataConfig) -> tuple:
-    from awda.data import rollout, synth
-
-    rng = np.random.default_rng([seed, zlib.crc32(f"{scene.robot}/{scene.task}".encode()), 0x75])
-    targets = synth.sample_targets(rng, cfg.synth, TS_LOW, TS_HIGH)
-    ctrl = synth.WaypointController(targets, cfg.synth)
-    rec = rollout.run(
-        scene,
-        seed,
-        ctrl,
-        max_steps=cfg.synth.max_steps,
-        stop=lambda r: ctrl.advance(r.tcp[-1].astype(np.float64)),
-    )
-    info = {"controller": "ts-waypoints", "targets": ctrl.targets.round(5).tolist()}
-    return rec, {**info, "reached": ctrl.reached}
+    key = f"{scene.robot}/{scene.task}"
+    return generate.synth_rollout(scene, seed, cfg, key, np.array(TS_LOW), np.array(TS_HIGH))
 
 
 class RobosuiteWorker(generate.Worker):
