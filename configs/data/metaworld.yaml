@@ -9,6 +9,10 @@ presets:
     image_size: 112
     max_frames: 31
     per_task: {train: 100, val: 10, eval: 100, synth: 100}
+  hour:  # `make train`'s set: sized so data + a 60-minute run fit a session on 2 cores
+    image_size: 112
+    max_frames: 31
+    per_task: {train: 40, val: 5, eval: 20, synth: 40}
   small:  # the early data set for model development (data/metaworld-small)
     image_size: 112
     max_frames: 31

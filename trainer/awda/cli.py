@@ -12,6 +12,7 @@ SUBCOMMAND_MODULES = [
     "awda.data.cli",
     "awda.viz.cli",
     "awda.train.cli",
+    "awda.train.report",
     "awda.export.cli",
     "awda.eval.cli",
 ]

@@ -95,3 +95,41 @@ def test_killed_run_resumes_exactly(data: Path, tmp_path: Path) -> None:
     other = load_config("quick", [*over, "lr=1e-3"]).resolved()
     with pytest.raises(ValueError, match="another config"):
         train(other, run)  # a different config must not silently continue the run
+
+
+def test_wall_clock_budget_ends_the_run_with_a_checkpoint(data: Path, tmp_path: Path) -> None:
+    """`minutes` stops long before `steps`, validates and checkpoints like a last step, and
+    a resumed run counts the minutes already spent (so it stops at once)."""
+    over = [f"data.root={data}", "steps=100000", "minutes=0.05", "val_every=100000"]
+    cfg = load_config("quick", over).resolved()
+    t0 = time.perf_counter()
+    train(cfg, tmp_path / "run")
+    assert time.perf_counter() - t0 < 120
+    ckpts = list_checkpoints(tmp_path / "run" / "checkpoints")
+    state = torch.load(ckpts[-1], map_location="cpu", weights_only=True)
+    assert 0 < state["step"] < 100000 and state["elapsed_s"] >= 3.0
+    val = _rows(tmp_path / "run" / "val.csv")
+    assert val[-1]["step"] == str(state["step"])  # the budget's end was validated
+    train(cfg, tmp_path / "run")  # resumed: the budget is spent, nothing more runs
+    again = list_checkpoints(tmp_path / "run" / "checkpoints")[-1]
+    assert torch.load(again, map_location="cpu", weights_only=True)["step"] == state["step"]
+
+
+def test_demo_path_readout_trains_on_its_point_labels(data: Path, tmp_path: Path) -> None:
+    """The demo-path readout's frame head learns: its tool-point error falls."""
+    over = [
+        f"data.root={data}",
+        "model.readout=demo_path",
+        "augment.shared_geometry=true",
+        "adm=false",
+        "steps=60",
+        "log_every=5",
+    ]
+    cfg = load_config("quick", over).resolved()
+    train(cfg, tmp_path / "run")
+    rows = _rows(tmp_path / "run" / "train.csv")
+    first, last = float(rows[0]["point_err_m"]), float(rows[-1]["point_err_m"])
+    assert last < 0.8 * first, (first, last)
+    bad = load_config("quick", [f"data.root={data}", "model.readout=demo_path"]).resolved()
+    with pytest.raises(ValueError, match="shared_geometry"):
+        train(bad, tmp_path / "bad")

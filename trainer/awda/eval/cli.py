@@ -51,8 +51,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     models = [Path(args.model)] if args.model else []
     if args.run:
         models += _checkpoint_models(args, out)
-    if not models and not args.oracle:
-        print("nothing to evaluate: give --model, --run [--checkpoints] or --oracle")
+    if not models and not args.oracle and not args.baseline:
+        print("nothing to evaluate: give --model, --run [--checkpoints], --oracle or --baseline")
         return 2
     summary = evaluate(
         models=models,
@@ -68,6 +68,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         pictures=not args.no_pictures,
         video_every=args.video_every,
         max_steps=args.max_steps,
+        baselines=tuple(args.baseline or ()),
     )
     print((out / "summary.md").read_text())
     return 0 if summary else 1
@@ -153,9 +154,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="also run oracle plans (5 waypoints fitted to the episode's expert)",
     )
     e.add_argument(
+        "--baseline",
+        action="append",
+        choices=["copy-demo"],
+        help="also run a policy without a model on the same episodes: copy-demo = the "
+        "demo's recorded path fitted with 5 waypoints and executed in the new scene",
+    )
+    e.add_argument(
         "--tasks",
         default="heldout",
-        help="'heldout' (Meta-World), 'pick-place' (Can -> bins 2, 3) or comma-separated names",
+        help="'heldout' (Meta-World), 'pick-place' (Can -> bins 2, 3), 'train-probe' (ten "
+        "training tasks, demos from the val split) or comma-separated names",
     )
     e.add_argument("--episodes", type=int, default=20, help="episodes per task")
     e.add_argument("--seed", type=int, default=0)

@@ -30,6 +30,8 @@ def resolve_tasks(text: str) -> list[str]:
         return list(splits.HELDOUT_TASKS)
     if text == "pick-place":
         return list(splits.tasks_for_split("eval", family="pick-place"))
+    if text == "train-probe":
+        return list(splits.TRAIN_PROBE_TASKS)
     names = [t.strip() for t in text.split(",") if t.strip()]
     names = [t if t.endswith("-v3") or t.startswith("pp-") else f"{t}-v3" for t in names]
     for t in names:
@@ -56,11 +58,13 @@ def plan_episodes(
             raise ValueError("model evaluation needs --data (a root with the eval pool)")
         store = TrajectoryStore(data_root)
         for t in tasks:
-            pool[t] = store.entries(split="eval", origin="expert", task=t)
+            # a training task's demos come from its validation split (unseen variations)
+            split = "eval" if t in splits.ALL_HELDOUT_TASKS else "val"
+            pool[t] = store.entries(split=split, origin="expert", task=t)
             if not pool[t]:
                 raise ValueError(
-                    f"{data_root}: no eval-pool demos of {t}; generate them with "
-                    f"`awda data metaworld --split eval --tasks {t} --out {data_root}`"
+                    f"{data_root}: no {split}-split demos of {t}; generate them with "
+                    f"`awda data metaworld --split {split} --tasks {t} --out {data_root}`"
                 )
     specs = []
     for ti, task in enumerate(tasks):

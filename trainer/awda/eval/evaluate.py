@@ -13,6 +13,9 @@ from awda.eval import results
 from awda.eval.episodes import plan_episodes
 from awda.eval.runner import RunSettings, run_episodes
 
+# Policies without a model, run on the same episodes as the models they are shown beside.
+BASELINES = ("copy-demo",)
+
 
 def manifest_path(model: Path) -> Path:
     """`<model>.onnx.manifest.json` (what `awda export` writes), else `<name>.manifest.json`."""
@@ -49,6 +52,7 @@ def evaluate(
     oracle_iters: int = 200,
     video_every: int = 0,
     record: Path | None = None,
+    baselines: tuple[str, ...] = (),
     log: Callable[[str], None] = print,
 ) -> dict[str, Any]:
     """Evaluate each model (and/or the oracle) on `tasks`; returns the summary."""
@@ -80,6 +84,15 @@ def evaluate(
             **common,
         )
         runs.append((s, plan_episodes(tasks, episodes, seed, None, need_demo=False)))
+    for name in baselines:  # the same episodes (variations and demos) as the models
+        if name not in BASELINES:
+            raise ValueError(f"unknown baseline {name!r} ({', '.join(BASELINES)})")
+        specs = plan_episodes(tasks, episodes, seed, data_root, need_demo=True)
+        size = _pool_frame_size(specs)
+        s = RunSettings(
+            model=None, model_id=name, mode=name, image_size=size, render_size=size, **common
+        )
+        runs.append((s, specs))
     for model in models:
         model_id, size = model_settings(model)
         if any(r.model_id == model_id for r, _ in runs):

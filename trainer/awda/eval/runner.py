@@ -19,7 +19,7 @@ class RunSettings:
     profile: str  # robot profile TOML
     model: str | None  # ONNX file; None = oracle mode (runtime without a model)
     model_id: str
-    mode: str  # "model" | "oracle"
+    mode: str  # "model" | "oracle" | "copy-demo"
     image_size: int  # what the model takes (manifest H = W)
     out: str
     render_size: int = 112  # what the scene renders: the eval pool's frame size
@@ -97,10 +97,13 @@ class EpisodeRunner:
         scene = self._scene(spec.task)
         ref = expert_reference(scene, spec.task, spec.variation)
         demo, plan, oracle = None, None, None
-        if self.s.mode == "oracle":
+        if self.s.mode in ("oracle", "copy-demo"):
             from awda.eval.oracle import fit_oracle
 
-            oracle = fit_oracle(ref, scene.camera_matrix, iters=self.s.oracle_iters)
+            # oracle: the episode's own expert; copy-demo: the demo's recorded path, as
+            # if the new scene were the demo's (the trivial policy every model must beat)
+            source = ref if self.s.mode == "oracle" else demo_reference(spec.demo_path)
+            oracle = fit_oracle(source, scene.camera_matrix, iters=self.s.oracle_iters)
             plan = wire.waypoints(oracle.xyz, oracle.bits)
         else:
             from awda.data.storage import load_trajectory
@@ -153,6 +156,24 @@ class EpisodeRunner:
                 write_gif(gif, [roll.o1, *roll.frames])
                 row["video"] = str(gif.relative_to(self.s.out))
         return row
+
+
+def demo_reference(path: str | None):  # noqa: ANN201 - awda.eval.expert.Reference
+    """The recorded path of an eval-pool demo as an expert reference."""
+    import numpy as np
+
+    from awda.data.storage import load_trajectory
+    from awda.eval.expert import Reference
+
+    if path is None:
+        raise ValueError("copy-demo needs a demo (an eval-pool trajectory)")
+    traj = load_trajectory(path)
+    return Reference(
+        tcp=traj.tcp.astype(np.float64),
+        attributes=traj.attributes[:, :1].astype(np.uint8),
+        success=bool(traj.success.any()),
+        object_start=np.full(3, np.nan),
+    )
 
 
 def _title(row: dict[str, Any]) -> str:

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from awda.data.robosuite_tasks import PP_HELDOUT_TASKS
+from awda.data.splits import TRAIN_PROBE_TASKS
 from awda.link.manifest import write_atomic
 
 EASY = ("button-press-v3", "pick-place-wall-v3")
@@ -23,6 +24,7 @@ GROUPS: dict[str, tuple[str, ...]] = {
     "all": EASY + HARD,
     "sweep-into": ("sweep-into-v3",),
     "pick-place": PP_HELDOUT_TASKS,
+    "train-probe": TRAIN_PROBE_TASKS,  # new variations of training tasks, not held out
 }
 # METHOD.md's table (Meta-World v2, mujoco-py): AWDA Full-1 / T-OSIL / OSVI-WM.
 PAPER = {

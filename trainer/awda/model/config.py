@@ -27,6 +27,9 @@ class ModelConfig:
     heads: int = 2  # 2: task-driven head 0 + synthesized head 1; 1: single-head ablation
     attributes: int = 1  # k
     waypoints: int = 15  # the 1..5 sets
+    # "paper": spatial softmax + MLP on o1's tokens; "demo_path": the tool's path read
+    # from the demo frames, mixed per waypoint and corrected from o1 (model/demo_path.py).
+    readout: str = "paper"
     # Fixed (not data-derived) so held-out tasks can never leak into them.
     mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])
     std: list[float] = field(default_factory=lambda: [0.229, 0.224, 0.225])

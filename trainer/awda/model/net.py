@@ -7,8 +7,11 @@ from torch import nn
 
 from awda.model.attention import NonLocalBlock, frame_causal_mask, sinusoidal_encoding
 from awda.model.config import ModelConfig
+from awda.model.demo_path import DemoPathReadout, FramePointHead
 from awda.model.readout import WaypointReadout
 from awda.model.trunks import build_trunk
+
+READOUTS = ("paper", "demo_path")
 
 
 class WaypointNet(nn.Module):
@@ -16,6 +19,8 @@ class WaypointNet(nn.Module):
 
     def __init__(self, cfg: ModelConfig) -> None:
         super().__init__()
+        if cfg.readout not in READOUTS:
+            raise ValueError(f"unknown readout {cfg.readout!r} ({', '.join(READOUTS)})")
         self.cfg = cfg
         self.trunk = build_trunk(cfg)
         if cfg.image_size % self.trunk.stride:
@@ -35,22 +40,54 @@ class WaypointNet(nn.Module):
             NonLocalBlock(c, cfg.attn_dim, cfg.attn_heads, cfg.dropout, cfg.attn_scale)
             for _ in range(cfg.attn_layers)
         )
-        self.readout = WaypointReadout(
-            c, side, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.waypoints, cfg.attributes
-        )
+        self.points: FramePointHead | None = None
+        if cfg.readout == "demo_path":
+            fine = 2 * side
+            self.points = FramePointHead(self.trunk.fine_channels, c, fine, fine)
+            self.readout: nn.Module = DemoPathReadout(
+                c, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.frames, cfg.attributes
+            )
+        else:
+            self.readout = WaypointReadout(
+                c, side, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.waypoints, cfg.attributes
+            )
 
-    def forward(self, demo: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
-        """demo [B, T, H, W, 3], obs [B, H, W, 3], floats in [0, 1] -> [B, heads, 15, 3 + k]."""
+    def forward(
+        self, demo: torch.Tensor, obs: torch.Tensor, everything: bool = False
+    ) -> torch.Tensor | dict[str, torch.Tensor]:
+        """demo [B, T, H, W, 3], obs [B, H, W, 3], floats in [0, 1] -> [B, heads, 15, 3 + k]
+        (with `everything`, the dict of `forward_all`)."""
+        out = self.forward_all(demo, obs)
+        return out if everything else out["plan"]
+
+    def forward_all(self, demo: torch.Tensor, obs: torch.Tensor) -> dict[str, torch.Tensor]:
+        """{"plan": [B, heads, 15, 3 + k]} and, for the demo-path readout, "points":
+        [B, T + 1, 4] (u, v, w, grip logit) of the tool in every frame, o1 last."""
         b, t = demo.shape[:2]
         frames = torch.cat((demo, obs.unsqueeze(1)), 1)  # [B, T + 1, H, W, 3], o1 last
-        x = frames.flatten(0, 1).permute(0, 3, 1, 2)
-        x = self.trunk((x - self.mean) / self.std)  # [B (T+1), C, h, w]
+        x = (frames.flatten(0, 1).permute(0, 3, 1, 2) - self.mean) / self.std
+        if self.points is None:
+            fine, x = None, self.trunk(x)  # [B (T+1), C, h, w]
+        else:
+            fine, x = self.trunk.pyramid(x)
         c = x.shape[1]
-        tokens = x.view(b, t + 1, c, -1).permute(0, 1, 3, 2).reshape(b, -1, c)  # time, then space
-        tokens = self.pos_drop(tokens + self.pos)
+        tokens = x.reshape(b, t + 1, c, -1).permute(0, 1, 3, 2).reshape(b, -1, c)
+        tokens = self.pos_drop(tokens + self.pos)  # time, then space
         for block in self.attn:
             tokens = block(tokens, self.mask)
-        return self.readout(tokens[:, -self.tokens_per_frame :])  # only o1's map is read out
+        o1 = tokens[:, -self.tokens_per_frame :]  # only o1's map is read out
+        if self.points is None:
+            return {"plan": self.readout(o1)}
+        points = self.points(fine, x).view(b, t + 1, 4)
+        return {"plan": self.readout(points[:, :t], o1), "points": points}
+
+    def init_depth(self, depth: float) -> None:
+        """Start the depth outputs at a typical camera depth, so early back-projections
+        land in the scene."""
+        if self.points is not None:
+            self.points.depth0.fill_(depth)
+        else:
+            self.readout.init_depth(depth)
 
 
 def select_head(out: torch.Tensor, head: torch.Tensor) -> torch.Tensor:

@@ -21,11 +21,14 @@ class ConvTrunk(nn.Module):
         super().__init__()
         layers: list[nn.Module] = []
         cin = 3
+        self.fine_end, self.fine_channels = 0, 3  # one stage: the image is the fine map
         for idx, cout in enumerate(channels):
             layers.append(_conv_bn_relu(cin, cout, 2))
             # Extra stride-1 convs only in the last two stages, where they are cheap.
             if idx >= len(channels) - 2:
                 layers += [_conv_bn_relu(cout, cout, 1) for _ in range(extra)]
+            if idx == len(channels) - 2:
+                self.fine_end, self.fine_channels = len(layers), cout
             cin = cout
         self.body = nn.Sequential(*layers)
         self.out_channels = cin
@@ -34,6 +37,11 @@ class ConvTrunk(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """[B, 3, H, W] -> [B, C, H / stride, W / stride]."""
         return self.body(x)
+
+    def pyramid(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(the map at stride / 2, the last map): fine features for point heads."""
+        fine = self.body[: self.fine_end](x)
+        return fine, self.body[self.fine_end :](fine)
 
 
 class BasicBlock(nn.Module):
@@ -82,11 +90,17 @@ class ResNet18Trunk(nn.Module):
             )
             cin = w
         self.out_channels = 512
+        self.fine_channels = 256
         self.stride = 32
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:  # noqa: D102
+        return self.pyramid(x)[1]
+
+    def pyramid(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(layer3 at stride 16, layer4 at stride 32)."""
         x = self.maxpool(self.relu(self.bn1(self.conv1(x))))
-        return self.layer4(self.layer3(self.layer2(self.layer1(x))))
+        fine = self.layer3(self.layer2(self.layer1(x)))
+        return fine, self.layer4(fine)
 
     def load_weights(self, path: str) -> None:
         """Load a ResNet-18 state dict (e.g. ImageNet weights the user has); fc is dropped."""

@@ -105,8 +105,13 @@ def augment_clip(
     size: int,
     flip_h: bool,
     flip_v: bool,
+    affine: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Augment a clip of uint8 frames [N, H, W, 3] with one draw; returns (frames, A)."""
-    affine = crop_translate_flip(rng, cfg, flip_h, flip_v)
+    """Augment a clip of uint8 frames [N, H, W, 3] with one draw; returns (frames, A).
+
+    `affine`: use this geometry instead of drawing one (clips that must stay aligned).
+    """
+    if affine is None:
+        affine = crop_translate_flip(rng, cfg, flip_h, flip_v)
     x = warp(resize(to_float(frames), size), affine, size)
     return to_uint8(apply_colour(x, colour_matrix(rng, cfg))), affine

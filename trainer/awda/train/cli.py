@@ -74,7 +74,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     overrides = list(args.set or [])
     pairs = [("data.root", args.data), ("data.demo_root", args.demos)]
-    pairs += [("steps", args.steps), ("ablation", args.ablation)]
+    pairs += [("steps", args.steps), ("minutes", args.minutes), ("ablation", args.ablation)]
     for key, val in pairs:
         if val is not None:
             overrides.append(f"{key}={val}")
@@ -133,6 +133,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--demos", default=None, help="demonstrations' data root (overrides data.demo_root)"
     )
     p.add_argument("--steps", type=int, default=None)
+    p.add_argument(
+        "--minutes",
+        type=float,
+        default=None,
+        help="wall-clock budget of training (resumes count what earlier parts used)",
+    )
     p.add_argument(
         "--ablation", default=None, help="full, no_adm, no_ts, single_head, only_waypoints"
     )

@@ -18,7 +18,15 @@ import yaml
 from awda.model.config import ModelConfig
 
 # Settings a resumed run may change (extend it, log more often) without being a new run.
-RUN_LENGTH_KEYS = ("steps", "log_every", "val_every", "ckpt_every", "keep_checkpoints", "threads")
+RUN_LENGTH_KEYS = (
+    "steps",
+    "minutes",
+    "log_every",
+    "val_every",
+    "ckpt_every",
+    "keep_checkpoints",
+    "threads",
+)
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
 
@@ -55,6 +63,9 @@ class AugmentConfig:
     translate: tuple[float, float] = (12 / 224, 16 / 224)
     flip_h: float = 0.5
     flip_v: float = 0.5
+    # One crop/translate for the demo and o1 (colour stays separate): the demo-path
+    # readout reads the demo's points in o1's image, so both must share one camera M.
+    shared_geometry: bool = False
 
 
 @dataclass
@@ -62,6 +73,10 @@ class LossConfig:
     gamma: float = 0.001
     attr_weight: float = 0.2  # weight of the attribute dimension (labels stay 0.2 * attr)
     points: int = 60  # interpolated points per predicted set
+    # Demo-path readout only: weight of the per-frame tool-point loss (metres, L1) and of
+    # its "object in gripper" cross-entropy (privileged labels from the recorded states).
+    point_weight: float = 5.0
+    grip_weight: float = 0.2
 
 
 @dataclass
@@ -70,6 +85,8 @@ class Config:
     ablation: str = "full"
     seed: int = 0
     steps: int = 2000
+    minutes: float | None = None  # wall-clock budget of training (None: `steps` alone)
+    bf16: bool = False  # bf16 autocast of the forward pass (the loss stays fp32/fp64)
     batch_size: int = 30
     lr: float = 5e-4
     weight_decay: float = 0.0  # the authors' AdamW with no decay

@@ -18,7 +18,7 @@ from awda.train.adm import asymmetric_demo_mixup
 from awda.train.checkpoint import load_latest, save_checkpoint
 from awda.train.config import Config, save_config
 from awda.train.logs import RunLogger
-from awda.train.loss import waypoint_loss
+from awda.train.loss import point_loss, waypoint_loss
 from awda.train.metrics import evaluate
 from awda.train.samples import FixedPairs, StepBatches, TrainPairs, open_stores
 
@@ -28,7 +28,42 @@ def _init_depth(model: WaypointNet, data: TrainPairs) -> None:
     s = [data[i] for i in range(8)]
     cam = torch.stack([x["camera"] for x in s])
     xyz = torch.stack([x["target"][:, :3] for x in s]).double()
-    model.readout.init_depth(project(xyz, cam)[..., 2].mean().item())
+    model.init_depth(project(xyz, cam)[..., 2].mean().item())
+
+
+def _check(cfg: Config) -> None:
+    """Settings that only make sense together."""
+    if cfg.model.readout == "demo_path" and cfg.augment.enabled and not cfg.augment.shared_geometry:
+        raise ValueError(
+            "the demo_path readout reads demo points in o1's camera: set augment.shared_geometry"
+        )
+
+
+def _step_loss(
+    net: torch.nn.Module,
+    batch: dict[str, torch.Tensor],
+    demo: torch.Tensor,
+    obs: torch.Tensor,
+    cfg: Config,
+) -> tuple[torch.Tensor, torch.Tensor, dict[str, float]]:
+    """Forward (bf16 autocast if set) and the loss in fp32/fp64: (loss, per-set, extras)."""
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
+        out = net(demo, obs, everything=True)  # through DDP's forward when distributed
+    pred = select_head(out["plan"].float(), batch["head"])
+    loss, sets = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], cfg.loss)
+    extras: dict[str, float] = {}
+    if "points" in out:
+        aux, dist = point_loss(
+            out["points"],
+            batch["camera"],
+            batch["demo_tcp"],
+            batch["start"],
+            batch["demo_attr"],
+            cfg.loss,
+        )
+        extras = {"sdtw": loss.item(), "point_loss": aux.item(), "point_err_m": dist.mean().item()}
+        loss = loss + aux
+    return loss, sets, extras
 
 
 def _own_generator(cfg: Config) -> torch.Generator:
@@ -74,6 +109,7 @@ def validation_loaders(
 def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
     """Train (or resume) `cfg` in `run_dir`; returns the last metrics. DDP under torchrun."""
     run_dir = Path(run_dir)
+    _check(cfg)
     dist = ddp.setup(cfg.device)
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed + dist.rank)
@@ -81,13 +117,14 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
     data = TrainPairs(store, cfg, demo_store)
     model = WaypointNet(cfg.model)
     state = load_latest(run_dir / "checkpoints")
-    step = 0
+    step, elapsed = 0, 0.0  # elapsed: training seconds of earlier invocations
     if state is not None:
         if state.get("resume_key") != cfg.resume_key():
             raise ValueError(f"{run_dir} holds a run of another config; use a new --run-dir")
         model.load_state_dict(state["model"])
         torch.set_rng_state(state["rng"])
         step = state["step"]
+        elapsed = state.get("elapsed_s", 0.0)
     else:
         _init_depth(model, data)
     # On the device before the optimiser exists, so its loaded state lands there too.
@@ -121,7 +158,11 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
         for split, loader in val.items():
             logger.log(split, 0, evaluate(model, loader, cfg.loss, dist.device))
     t_data = t_step = 0.0
+    budget = cfg.minutes * 60 if cfg.minutes else float("inf")
+    t_start = time.perf_counter() - elapsed
     while step < cfg.steps:
+        if time.perf_counter() - t_start >= budget:  # resumed with the budget spent
+            break
         t0 = time.perf_counter()
         batch = {k: v.to(dist.device) for k, v in next(batches).items()}
         t1 = time.perf_counter()
@@ -129,15 +170,16 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
         if cfg.adm:  # seeded by the step, so a resumed run mixes the same way
             gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step * 97 + dist.rank)
             demo, obs = asymmetric_demo_mixup(demo, obs, cfg.adm_prob, gen)
-        pred = select_head(net(demo, obs), batch["head"])
-        loss, sets = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], cfg.loss)
+        loss, sets, extras = _step_loss(net, batch, demo, obs, cfg)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
         step += 1
         t_data, t_step = t_data + t1 - t0, t_step + time.perf_counter() - t1
         bar.update(1)
-        if logger and (step % cfg.log_every == 0 or step == cfg.steps):
+        # the budget ends the run like the last step: log, validate, checkpoint
+        last = step == cfg.steps or time.perf_counter() - t_start >= budget
+        if logger and (step % cfg.log_every == 0 or last):
             n = cfg.log_every if step % cfg.log_every == 0 else step % cfg.log_every
             row = {
                 "loss": loss.item(),
@@ -146,11 +188,13 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
                 "compute_s": t_step / n,
                 "samples_per_s": n * cfg.batch_size * dist.world / (t_data + t_step),
                 "ts_share": (batch["head"] == 1).float().mean().item(),
+                "minutes": (time.perf_counter() - t_start) / 60,
+                **extras,
             }
             logger.log("train", step, row)
             bar.set_postfix(loss=f"{row['loss']:.3f}", sps=f"{row['samples_per_s']:.1f}")
             metrics["train"], t_data, t_step = row, 0.0, 0.0
-        if logger and (step % cfg.val_every == 0 or step == cfg.steps):
+        if logger and (step % cfg.val_every == 0 or last):
             for split, loader in val.items():
                 picture = run_dir / "pictures" / f"{split}_{step:08d}.png"
                 metrics[split] = evaluate(model, loader, cfg.loss, dist.device, picture)
@@ -163,7 +207,7 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
                     if s in val
                 )
             )
-        if dist.main and (step % cfg.ckpt_every == 0 or step == cfg.steps):
+        if dist.main and (step % cfg.ckpt_every == 0 or last):
             save_checkpoint(
                 run_dir / "checkpoints",
                 step,
@@ -177,9 +221,12 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
                     "resume_key": cfg.resume_key(),
                     "data": data.summary(),
                     "metrics": metrics,
+                    "elapsed_s": time.perf_counter() - t_start,
                 },
                 cfg.keep_checkpoints,
             )
+        if last:
+            break
     bar.close()
     if logger:
         logger.close()

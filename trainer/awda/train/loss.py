@@ -40,3 +40,28 @@ def waypoint_loss(
         per_set.append(soft_dtw(line, gt, cfg.gamma).mean())
     sets = torch.stack(per_set)
     return sets.mean(), sets.detach()
+
+
+def point_loss(
+    points: torch.Tensor,
+    camera: torch.Tensor,
+    demo_tcp: torch.Tensor,
+    start: torch.Tensor,
+    demo_attr: torch.Tensor,
+    cfg: LossConfig,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The demo-path readout's per-frame supervision; also each point's error [B, T + 1] (m).
+
+    points [B, T + 1, 4] raw (u, v, w, grip logit), demo frames then o1; labels are the
+    recorded tool centre points (demo_tcp [B, T, 3], start [B, 3] for o1) and the demo
+    frames' attributes [B, T, k]. Demo and o1 share the camera (shared augmentation).
+    """
+    xyz = back_project(points[..., :3].float(), camera)
+    labels = torch.cat((demo_tcp, start.unsqueeze(1)), 1)
+    err = (xyz - labels).abs().sum(-1)  # L1 in metres: robust while the head is far off
+    t = demo_tcp.shape[1]
+    grip = torch.nn.functional.binary_cross_entropy_with_logits(
+        points[:, :t, 3].float(), demo_attr[..., 0]
+    )
+    dist = (xyz - labels).norm(dim=-1).detach()
+    return cfg.point_weight * err.mean() + cfg.grip_weight * grip, dist

@@ -9,7 +9,7 @@ import torch
 from awda.model.net import WaypointNet, select_head
 from awda.model.waypoints import SETS
 from awda.train.config import LossConfig
-from awda.train.loss import to_robot_frame, waypoint_loss
+from awda.train.loss import point_loss, to_robot_frame, waypoint_loss
 
 THRESHOLD = 0.1  # the attribute is on above this raw value
 WITHIN = 0.10  # metres
@@ -47,11 +47,22 @@ def evaluate(
     `picture`, the first batch's predictions are drawn into that PNG."""
     was_training = model.training
     model.eval()
-    losses, errors, errors_before = [], [], []
+    losses, errors, errors_before, copied, point_err = [], [], [], [], []
     for batch in loader:
         batch = {k: v.to(device) for k, v in batch.items()}
-        out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0)
-        pred = select_head(out, batch["head"])
+        out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0, everything=True)
+        pred = select_head(out["plan"], batch["head"])
+        if "points" in out:
+            _, dist = point_loss(
+                out["points"],
+                batch["camera"],
+                batch["demo_tcp"],
+                batch["start"],
+                batch["demo_attr"],
+                loss_cfg,
+            )
+            point_err.append(dist[:, :-1].flatten().cpu())  # the demo frames'
+        copied.append((batch["demo_interaction"] - batch["interaction"]).norm(dim=-1).cpu())
         loss, _ = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], loss_cfg)
         losses.append(loss.item() * len(pred))
         a, b = SETS[-1]
@@ -67,11 +78,22 @@ def evaluate(
     model.train(was_training)
     if not errors:
         return {}
-    err, err_before = torch.cat(errors), torch.cat(errors_before)
+    err, err_before, copy = torch.cat(errors), torch.cat(errors_before), torch.cat(copied)
+    extra = {}
+    if point_err:
+        pe = torch.cat(point_err)
+        extra = {
+            "demo_point_median_m": pe.median().item(),
+            "demo_point_within_3cm": (pe < 0.03).float().mean().item(),
+        }
     return {
         "soft_dtw": sum(losses) / len(err),
         "within_10cm": (err < WITHIN).float().mean().item(),
         "median_error_m": err.median().item(),
         "within_10cm_before_on": (err_before < WITHIN).float().mean().item(),
         "samples": float(len(err)),
+        # the trivial policy: the demo's own interaction point, copied into this scene
+        "copy_demo_within_10cm": (copy < WITHIN).float().mean().item(),
+        "copy_demo_median_error_m": copy.median().item(),
+        **extra,
     }

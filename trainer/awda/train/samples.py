@@ -117,10 +117,21 @@ def _sample(
     camera = target.camera.astype(np.float64)
     if rng is not None and cfg.augment.enabled:
         # Flips are shared by demo and target (a mirrored task needs a mirrored demo);
-        # crop, translate and colour are drawn separately for each.
+        # crop, translate and colour are drawn separately for each, unless the geometry
+        # is shared (then only colour differs).
         fh, fv = rng.random() < cfg.augment.flip_h, rng.random() < cfg.augment.flip_v
-        demo_frames, _ = augment_clip(demo.frames[idx], rng, cfg.augment, m.image_size, fh, fv)
-        obs, affine = augment_clip(target.frames[:1], rng, cfg.augment, m.image_size, fh, fv)
+        demo_frames, shared = augment_clip(
+            demo.frames[idx], rng, cfg.augment, m.image_size, fh, fv
+        )
+        obs, affine = augment_clip(
+            target.frames[:1],
+            rng,
+            cfg.augment,
+            m.image_size,
+            fh,
+            fv,
+            affine=shared if cfg.augment.shared_geometry else None,
+        )
         camera = fold_into_camera(affine, camera)
     else:
         demo_frames = to_uint8(resize(to_float(demo.frames[idx]), m.image_size))
@@ -132,7 +143,19 @@ def _sample(
         "start": torch.from_numpy(target.tcp[0].astype(np.float32)),
         "target": torch.from_numpy(ground_truth(target, cfg.data.gt_points)),
         "interaction": torch.from_numpy(interaction_point(target)),
+        # the demo's own, for the copy-the-demo baseline of the offline metrics
+        "demo_interaction": torch.from_numpy(interaction_point(demo)),
+        **demo_labels(demo, idx),
         "head": torch.tensor(head),
+    }
+
+
+def demo_labels(demo: Trajectory, idx: np.ndarray) -> dict[str, torch.Tensor]:
+    """Privileged labels of the chosen demo frames: tool centre point and attributes."""
+    steps = demo.frame_steps[idx]
+    return {
+        "demo_tcp": torch.from_numpy(demo.tcp[steps].astype(np.float32)),
+        "demo_attr": torch.from_numpy(demo.attributes[steps].astype(np.float32)),
     }
 
 

@@ -1,0 +1,29 @@
+# The demo-path readout (model/demo_path.py) on the cpu preset's trunk: the tool's path
+# read out of the demo frames (supervised by the recorded states), mixed per waypoint and
+# corrected from o1. One crop/translate for demo and o1, no flips, bf16 autocast.
+preset: cpu-demo-path
+steps: 100000
+minutes: 60
+batch_size: 30
+lr: 5.0e-4
+threads: 2
+bf16: true
+log_every: 10
+val_every: 250
+ckpt_every: 250
+model:
+  trunk: conv
+  trunk_channels: [32, 64, 96, 128]
+  trunk_extra: 0
+  image_size: 96
+  frames: 10
+  readout: demo_path
+augment:
+  shared_geometry: true
+  flip_h: 0.0
+  flip_v: 0.0
+data:
+  root: data/metaworld
+  generate_preset: hour
+  num_workers: 1
+  val_samples: 60

@@ -1,0 +1,103 @@
+"""The demo-path readout: read the tool's path out of the demo's frames, then correct it.
+
+Copying the demo's own recorded path into the new scene already succeeds far more often
+than a plan regressed from scratch (docs/BENCHMARKS.md, "copy-demo"). This readout starts
+from that: a head shared by every frame finds the tool centre point (u, v by soft-argmax
+over a stride-8 map, its depth w, and "object in gripper"), a pointer picks for each of
+the 15 waypoints a soft mixture of the demo frames' points, and the paper's readout of
+o1's attended tokens adds a correction (zero at the start). The per-frame head is
+supervised by the recorded states (training only), so it learns a task-agnostic skill
+from every frame of every trajectory. Everything stays inside one graph: the exported
+tensor contract is unchanged.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from awda.model.readout import WaypointReadout
+from awda.model.waypoints import SETS
+
+LABEL_SCALE = 0.2  # attribute outputs are 0.2 * probability (awda.train.loss.LABEL_SCALE)
+
+
+def cell_centres(height: int, width: int) -> torch.Tensor:
+    """[h*w, 2] (u, v) of each cell's centre: u -1..1 left to right, v +1..-1 top down."""
+    v = 1 - (2 * torch.arange(height, dtype=torch.float32) + 1) / height
+    u = (2 * torch.arange(width, dtype=torch.float32) + 1) / width - 1
+    vv, uu = torch.meshgrid(v, u, indexing="ij")
+    return torch.stack((uu.flatten(), vv.flatten()), 1)
+
+
+class FramePointHead(nn.Module):
+    """Fine and coarse trunk maps of one frame -> (u, v, w, grip logit) of the tool."""
+
+    def __init__(self, fine: int, coarse: int, height: int, width: int) -> None:
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv2d(fine + coarse, 64, 1),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(64, 32, 3, 1, 1),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(32, 3, 1),  # heatmap logit, depth, grip logit
+        )
+        self.up = nn.Upsample(size=(height, width), mode="nearest")
+        self.register_buffer("grid", cell_centres(height, width), persistent=False)
+        self.register_buffer("depth0", torch.zeros(()), persistent=True)
+
+    def forward(self, fine: torch.Tensor, coarse: torch.Tensor) -> torch.Tensor:
+        """fine [N, Cf, h, w], coarse [N, Cc, h', w'] -> [N, 4]."""
+        out = self.net(torch.cat((fine, self.up(coarse)), 1)).float().flatten(2)  # [N, 3, hw]
+        p = torch.softmax(out[:, 0], dim=1)
+        uv = p @ self.grid
+        w = (p * out[:, 1]).sum(1, keepdim=True) + self.depth0
+        grip = (p * out[:, 2]).sum(1, keepdim=True)
+        return torch.cat((uv, w, grip), 1)
+
+
+def pointer_prior(frames: int, sharpness: float = 0.08) -> torch.Tensor:
+    """[15, T] logits: waypoint i of an n-set starts on the frame at fraction i / n."""
+    targets = torch.cat([torch.arange(1, b - a + 1) / (b - a) for a, b in SETS])
+    frac = torch.linspace(0, 1, frames)
+    return -((frac.view(1, -1) - targets.view(-1, 1)) ** 2) / (2 * sharpness**2)
+
+
+class DemoPathReadout(nn.Module):
+    """(per-frame points, o1's attended tokens) -> [B, heads, 15, 3 + k] raw (u, v, w, a)."""
+
+    def __init__(
+        self,
+        channels: int,
+        side: int,
+        hidden: int,
+        dropout: float,
+        heads: int,
+        frames: int,
+        attributes: int,
+    ) -> None:
+        super().__init__()
+        self.heads, self.frames, self.attributes = heads, frames, attributes
+        waypoints = SETS[-1][1]
+        self.correction = WaypointReadout(
+            channels, side, side, hidden, dropout, heads, waypoints, attributes
+        )
+        self.pointer = WaypointReadout(channels, side, side, hidden, dropout, heads, waypoints, 0)
+        self.pointer.mlp[-1] = nn.Linear(hidden, heads * waypoints * frames)
+        self.pointer.shape = (heads, waypoints, frames)
+        with torch.no_grad():  # start as "copy the demo's path": no correction, prior pointer
+            for layer in (self.correction.mlp[-1], self.pointer.mlp[-1]):
+                layer.weight.mul_(0.01)
+                layer.bias.zero_()
+            self.pointer.mlp[-1].bias.copy_(pointer_prior(frames).repeat(heads, 1).flatten())
+
+    def forward(self, points: torch.Tensor, tokens: torch.Tensor) -> torch.Tensor:
+        """points [B, T, 4] (u, v, w, grip logit) of the demo frames, tokens [B, h*w, C]."""
+        alpha = torch.softmax(self.pointer(tokens).float(), dim=-1)  # [B, heads, 15, T]
+        attr = LABEL_SCALE * torch.sigmoid(points[..., 3:4]).expand(-1, -1, self.attributes)
+        path = torch.cat((points[..., :3], attr), -1)  # [B, T, 3 + k]
+        copied = torch.einsum("bhwt,btd->bhwd", alpha, path)
+        return copied + self.correction(tokens).float()
+
+    def init_depth(self, depth: float) -> None:
+        """No-op: depth starts in the frame head (`FramePointHead.depth0`)."""

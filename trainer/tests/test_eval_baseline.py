@@ -1,0 +1,81 @@
+"""The copy-the-demo baseline: the demo's recorded path, fitted with five waypoints and
+executed in a new variation through the real awda-run, on the models' own episodes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from awda.eval.link import DEFAULT_PROFILE, find_runtime
+
+try:
+    RUNTIME = str(find_runtime())
+except FileNotFoundError:
+    RUNTIME = None
+pytestmark = pytest.mark.skipif(RUNTIME is None, reason="awda-run is not built")
+TASK = "button-press-v3"
+
+
+@pytest.fixture(scope="module")
+def pool(tmp_path_factory):
+    root = tmp_path_factory.mktemp("pool")
+    cmd = [sys.executable, "-m", "awda.cli", "data", "metaworld", "--split", "eval"]
+    cmd += ["--preset", "quick", "--per-task", "1", "--tasks", TASK, "--workers", "1"]
+    subprocess.run([*cmd, "--out", str(root)], check=True, capture_output=True)
+    return root
+
+
+def test_copy_demo_runs_the_demos_path_on_the_model_episodes(pool, tmp_path) -> None:
+    from awda.data.storage import TrajectoryStore, load_trajectory
+    from awda.eval.episodes import plan_episodes
+    from awda.eval.evaluate import evaluate
+
+    summary = evaluate(
+        models=[],
+        oracle=False,
+        baselines=("copy-demo",),
+        tasks=[TASK],
+        episodes=1,
+        seed=3,
+        workers=1,
+        out=tmp_path,
+        data_root=pool,
+        runtime=RUNTIME,
+        profile=str(DEFAULT_PROFILE),
+        pictures=False,
+        max_steps=150,
+        log=lambda _: None,
+    )
+    (row,) = [json.loads(line) for line in (tmp_path / "episodes.jsonl").open()]
+    assert row["mode"] == "copy-demo" and "copy-demo" in summary
+    assert row["failure"] not in ("bridge_error", "runtime_crash", "runtime_hang"), row
+    # the same episode (variation and demo) a model evaluation with this seed would run
+    (spec,) = plan_episodes([TASK], 1, 3, pool, need_demo=True)
+    assert (row["variation"], row["demo_path"]) == (spec.variation, spec.demo_path)
+    # the plan follows the demo's path, not the new variation's expert
+    demo = load_trajectory(TrajectoryStore(pool).entries(split="eval")[0].path)
+    final = np.array(row["plan"][-1]["position"])
+    assert np.linalg.norm(final - demo.tcp[-1]) < 0.03
+
+
+def test_unknown_baseline_is_refused(pool, tmp_path) -> None:
+    from awda.eval.evaluate import evaluate
+
+    with pytest.raises(ValueError, match="unknown baseline"):
+        evaluate(
+            models=[],
+            oracle=False,
+            baselines=("average",),
+            tasks=[TASK],
+            episodes=1,
+            seed=0,
+            workers=1,
+            out=tmp_path,
+            data_root=pool,
+            runtime=RUNTIME,
+            profile=str(DEFAULT_PROFILE),
+        )

@@ -1,0 +1,112 @@
+"""The demo-path readout: per-frame tool points, the pointer prior, loss and export."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from awda.model.config import ModelConfig
+from awda.model.demo_path import LABEL_SCALE, cell_centres, pointer_prior
+from awda.model.net import WaypointNet
+from awda.model.waypoints import SETS, back_project, project
+from awda.train.config import LossConfig
+from awda.train.loss import point_loss
+
+torch.set_num_threads(1)
+CFG = ModelConfig(
+    image_size=32,
+    frames=4,
+    trunk_channels=[8, 16, 16],
+    attn_dim=16,
+    hidden=32,
+    readout="demo_path",
+    dropout=0.0,
+)
+
+
+def test_cell_centres_follow_the_image_convention() -> None:
+    g = cell_centres(2, 4)
+    # row 0 is the top (v > 0), column 0 the left (u < 0); centres, not edges
+    torch.testing.assert_close(g[0], torch.tensor([-0.75, 0.5]))
+    torch.testing.assert_close(g[-1], torch.tensor([0.75, -0.5]))
+
+
+def test_pointer_prior_puts_each_waypoint_on_its_share_of_the_demo() -> None:
+    prior = pointer_prior(11)
+    picked = prior.argmax(1)
+    assert picked[0] == 10  # the 1-set: the demo's end
+    a, b = SETS[-1]
+    assert picked[a:b].tolist() == [2, 4, 6, 8, 10]  # 5-set at 1/5 .. 5/5 of 11 frames
+
+
+def test_outputs_and_points_shapes() -> None:
+    net = WaypointNet(CFG).eval()
+    demo, obs = torch.rand(2, 4, 32, 32, 3), torch.rand(2, 32, 32, 3)
+    out = net(demo, obs, everything=True)
+    assert out["plan"].shape == (2, 2, 15, 4)
+    assert out["points"].shape == (2, 5, 4)
+    torch.testing.assert_close(net(demo, obs), out["plan"])
+
+
+def test_untrained_plan_is_the_pointer_mix_of_the_demo_points() -> None:
+    """At initialisation the correction is ~0: the plan copies the demo's read path."""
+    net = WaypointNet(CFG).eval()
+    net.init_depth(1.5)
+    demo, obs = torch.rand(1, 4, 32, 32, 3), torch.rand(1, 32, 32, 3)
+    with torch.no_grad():
+        out = net(demo, obs, everything=True)
+        pts = out["points"][0, :4]
+        alpha = torch.softmax(pointer_prior(4), -1)
+        want = alpha @ pts[:, :3]
+    assert (out["points"][..., 2] - 1.5).abs().max() < 0.5  # depth starts near depth0
+    assert (out["plan"][0, 0, :, :3] - want).abs().max() < 0.05
+    attr = out["plan"][0, 0, :, 3]
+    assert ((attr > -0.05) & (attr < LABEL_SCALE + 0.05)).all()
+
+
+def test_point_loss_is_zero_for_exact_points_and_trains_the_frame_head() -> None:
+    cam = torch.tensor(
+        [[1.5, 0.2, 0.0, 0.1], [0.0, -0.5, 1.4, -0.2], [-0.4, 0.9, 0.3, 0.8], [0, 0, 0, 1.0]],
+        dtype=torch.float64,
+    ).unsqueeze(0)
+    tcp = torch.tensor([[[0.0, 0.6, 0.2], [0.1, 0.7, 0.1]]])
+    start = torch.tensor([[0.05, 0.65, 0.15]])
+    uvw = project(torch.cat((tcp, start[:, None]), 1).double(), cam).float()
+    attr = torch.tensor([[[0.0], [1.0]]])
+    logits = torch.tensor([[[-30.0], [30.0], [0.0]]])
+    points = torch.cat((uvw, logits), -1)
+    cfg = LossConfig()
+    loss, dist = point_loss(points, cam, tcp, start, attr, cfg)
+    assert dist.max() < 1e-5 and loss < 1e-4
+    moved = points.clone()
+    moved[0, 0, 0] += 0.1
+    worse, dist2 = point_loss(moved, cam, tcp, start, attr, cfg)
+    assert worse > loss and dist2[0, 0] > 0.01
+    torch.testing.assert_close(
+        back_project(uvw[:, :2].double(), cam).float(), tcp, atol=1e-5, rtol=0
+    )
+    # the loss reaches the frame head's parameters
+    net = WaypointNet(CFG)
+    out = net(torch.rand(1, 4, 32, 32, 3), torch.rand(1, 32, 32, 3), everything=True)
+    tcp4 = torch.rand(1, 4, 3)
+    loss, _ = point_loss(out["points"], cam, tcp4, start, torch.zeros(1, 4, 1), cfg)
+    loss.backward()
+    assert net.points.net[0].weight.grad.abs().sum() > 0
+
+
+def test_demo_path_model_exports_and_matches_onnxruntime(tmp_path) -> None:
+    from awda.export.manifest import build_manifest
+    from awda.export.onnx_export import export_onnx
+
+    net = WaypointNet(CFG).eval()
+    manifest = build_manifest(
+        CFG,
+        model_id="demo-path-test",
+        preset="quick",
+        camera=np.eye(4).tolist(),
+        config_hash="cd" * 8,
+        attributes=["object_in_gripper"],
+        data={"tasks": 1, "trajectories": 2, "synthesized": 0, "heldout_tasks": []},
+    )
+    report = export_onnx(net, tmp_path / "m.onnx", manifest)
+    assert report["max_abs_error"] < 1e-4
