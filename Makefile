@@ -19,7 +19,7 @@ CARGO := cargo
 help:
 	@echo "make demo   the shipped model does a held-out task through awda-run"
 	@echo "make test   everything CI checks"
-	@echo "make train  data (if missing), then the cpu preset, then ONNX export"
+	@echo "make train  data (if missing: the hour set), 60 minutes of the cpu preset, then ONNX export"
 	@echo "make eval   held-out evaluation of a model (MODEL=...)"
 	@echo "make bench  the benchmarks of docs/BENCHMARKS.md"
 	@echo "make train-pick-place / eval-pick-place  the robosuite family (Sawyer demos, Panda)"

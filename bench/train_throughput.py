@@ -1,7 +1,7 @@
 """Training throughput of a preset: samples/s, s/step, data loading vs forward/backward.
 
 Usage: .venv/bin/python bench/train_throughput.py --preset cpu [--data data/metaworld-small]
-       [--batch 30] [--steps 3] [--threads 2]
+       [--batch 30] [--steps 3] [--threads 2] [--set key=value ...] [--profile]
 Data loading is timed on its own (one batch built in the main process, as one loader worker
 does it), then forward + backward + AdamW step on prepared batches, so the two costs are
 separated even though a run overlaps them with `data.num_workers` >= 1.
@@ -21,19 +21,29 @@ def main() -> None:
     p.add_argument("--preset", default="cpu")
     p.add_argument("--data", default="data/metaworld-small")
     p.add_argument("--batch", type=int, default=None, help="default: the preset's")
-    p.add_argument("--steps", type=int, default=3, help="timed steps (after one warm-up)")
+    p.add_argument(
+        "--steps", type=int, default=3, help="timed steps (after one warm-up)"
+    )
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument(
+        "--set", action="append", default=[], help="config override key=value"
+    )
+    p.add_argument(
+        "--profile", action="store_true", help="torch.profiler's top operators"
+    )
     a = p.parse_args()
     torch.set_num_threads(a.threads)
 
     from awda.data.storage import TrajectoryStore
-    from awda.model.net import WaypointNet, count_parameters, select_head
+    from awda.model.net import WaypointNet, count_parameters
     from awda.train.adm import asymmetric_demo_mixup
     from awda.train.config import load_config
-    from awda.train.loss import waypoint_loss
+    from awda.train.loop import step_loss
     from awda.train.samples import TrainPairs
 
-    over = [f"data.root={a.data}"] + ([f"batch_size={a.batch}"] if a.batch else [])
+    over = (
+        [f"data.root={a.data}"] + ([f"batch_size={a.batch}"] if a.batch else []) + a.set
+    )
     cfg = load_config(a.preset, over).resolved()
     data = TrainPairs(TrajectoryStore(cfg.data.root), cfg)
     b = cfg.batch_size
@@ -43,7 +53,9 @@ def main() -> None:
         return collate([data[step * b + i] for i in range(b)])
 
     for e in data.synth + [e for es in data.tasks.values() for e in es]:
-        data.cache.get(e)  # decoded once: in a run the loader's cache is warm after a while
+        data.cache.get(
+            e
+        )  # decoded once: in a run the loader's cache is warm after a while
     torch.set_num_threads(1)  # as in a loader worker (awda.train.loop._one_thread)
     t0 = time.perf_counter()
     batches = [batch(s) for s in range(a.steps + 1)]
@@ -53,10 +65,11 @@ def main() -> None:
     model = WaypointNet(cfg.model)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr)
 
-    def step(x: dict) -> None:
-        demo, obs = asymmetric_demo_mixup(x["demo"].float() / 255, x["obs"].float() / 255, 1.0)
-        pred = select_head(model(demo, obs), x["head"])
-        loss, _ = waypoint_loss(pred, x["camera"], x["start"], x["target"], cfg.loss)
+    def step(x: dict) -> None:  # the training loop's own step (awda.train.loop)
+        demo, obs = asymmetric_demo_mixup(
+            x["demo"].float() / 255, x["obs"].float() / 255, 1.0
+        )
+        loss, _, _ = step_loss(model, x, demo, obs, cfg)
         opt.zero_grad()
         loss.backward()
         opt.step()
@@ -67,12 +80,21 @@ def main() -> None:
         step(x)
     compute_s = (time.perf_counter() - t0) / a.steps
     m = cfg.model
+    if a.profile:
+        from torch.profiler import ProfilerActivity, profile
+
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            step(batches[1])
+        print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=12))
     print(
-        f"preset {a.preset}: {m.trunk} trunk, {m.image_size} px, T = {m.frames}, "
+        f"preset {a.preset} {' '.join(a.set)}: {m.trunk} trunk, {m.readout} readout, "
+        f"bf16 {cfg.bf16}, {m.image_size} px, T = {m.frames}, "
         f"{count_parameters(model) / 1e6:.2f} M params, batch {b}, {a.threads} threads, "
         f"{platform.processor() or platform.machine()}, torch {torch.__version__}"
     )
-    print(f"data loading  {data_s:7.2f} s/batch ({b / data_s:6.1f} samples/s, one process)")
+    print(
+        f"data loading  {data_s:7.2f} s/batch ({b / data_s:6.1f} samples/s, one process)"
+    )
     print(f"fwd+bwd+step  {compute_s:7.2f} s/step  ({b / compute_s:6.1f} samples/s)")
     seq = data_s + compute_s
     print(f"sequential    {seq:7.2f} s/step  ({b / seq:6.1f} samples/s)")

@@ -1,10 +1,15 @@
-# `make train`: about an hour on 2 cores with the data generation (docs/BENCHMARKS.md).
-# Small conv trunk at 96 px -> 6x6 tokens per frame, the paper's attention and readout.
+# `make train`: the `hour` data set, then 60 minutes of training on 2 cores. The demo-path
+# readout (model/demo_path.py): the tool's path read out of the demo frames (supervised by
+# the recorded states), mixed per waypoint, corrected from o1. One crop/translate for demo
+# and o1, no flips, bf16 autocast. The paper's readout on this trunk: `cpu-paper`.
 preset: cpu
-steps: 1200
+steps: 100000
+minutes: 60
 batch_size: 30
 lr: 5.0e-4
 threads: 2
+bf16: true
+adm_prob: 0.5  # half the samples clean: the frame head sees unblended frames too
 log_every: 10
 val_every: 250
 ckpt_every: 250
@@ -14,8 +19,13 @@ model:
   trunk_extra: 0
   image_size: 96
   frames: 10
+  readout: demo_path
+augment:
+  shared_geometry: true
+  flip_h: 0.0
+  flip_v: 0.0
 data:
   root: data/metaworld
-  generate_preset: cpu
+  generate_preset: hour
   num_workers: 1
   val_samples: 60

@@ -25,7 +25,8 @@ def test_missing_data_is_generated_with_the_presets_data_preset(tmp_path, monkey
     with pytest.raises(SystemExit, match="generation failed"):
         train_cli._ensure_data(cfg, args)  # the stub wrote nothing
     (argv,) = calls
-    assert argv[:2] == ["data", "metaworld"] and argv[argv.index("--preset") + 1] == "cpu"
+    want = cfg.data.generate_preset  # the `hour` set: data + 60 minutes fit a session
+    assert argv[:2] == ["data", "metaworld"] and argv[argv.index("--preset") + 1] == want == "hour"
     assert argv[argv.index("--split") + 1] == "all"
     assert argv[argv.index("--out") + 1] == str(tmp_path / "none")
 

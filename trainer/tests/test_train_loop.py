@@ -113,6 +113,12 @@ def test_wall_clock_budget_ends_the_run_with_a_checkpoint(data: Path, tmp_path: 
     train(cfg, tmp_path / "run")  # resumed: the budget is spent, nothing more runs
     again = list_checkpoints(tmp_path / "run" / "checkpoints")[-1]
     assert torch.load(again, map_location="cpu", weights_only=True)["step"] == state["step"]
+    from awda.train.report import write_report
+
+    text = write_report(tmp_path / "run", pairs=8).read_text()
+    for row in ("| model |", "| copy-demo |", "| mean plan |", "## val", "## eval"):
+        assert row in text, text
+    assert (tmp_path / "run" / "learning_curve.png").stat().st_size > 1000
 
 
 def test_demo_path_readout_trains_on_its_point_labels(data: Path, tmp_path: Path) -> None:

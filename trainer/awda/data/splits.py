@@ -38,18 +38,16 @@ TRAIN_TASKS: tuple[str, ...] = tuple(t for t in ALL_TASKS if t not in HELDOUT_TA
 # "Training-task probe"): closed-loop success on new variations of them tells whether a
 # model has fit its training tasks, apart from the executor's limits. Demos: the val split.
 TRAIN_PROBE_TASKS: tuple[str, ...] = (
-    "button-press-topdown-v3",
     "coffee-button-v3",
-    "door-open-v3",
+    "door-close-v3",
     "drawer-close-v3",
     "drawer-open-v3",
     "faucet-open-v3",
+    "handle-press-side-v3",
     "handle-press-v3",
     "plate-slide-v3",
-    "reach-v3",
-    "window-close-v3",
-    "door-lock-v3",
     "push-v3",
+    "window-close-v3",
 )
 
 # The robosuite pick-place family (Sawyer demos, Panda execution): its own task names,

@@ -87,7 +87,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 
     from awda.train.loop import train
 
-    train(cfg, run_dir)
+    train(cfg, run_dir, init=args.init)
     if int(os.environ.get("RANK", "0")) != 0:
         return 0
     for split in ("val", "eval"):
@@ -98,6 +98,9 @@ def cmd_train(args: argparse.Namespace) -> int:
                 f"{split}{note}, mean of the last {int(m['n'])} validations: soft-DTW "
                 f"{m['soft_dtw']:.3f}, interaction point within 10 cm {m['within_10cm']:.2f}"
             )
+    from awda.train.report import write_report
+
+    print(f"report: {write_report(run_dir)}")
     if args.no_export:
         return 0
     from awda.export.run import export_run
@@ -149,6 +152,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         action="store_true",
         help="use a tiny synthetic data set (tests; never for real models)",
     )
+    p.add_argument("--init", default=None, help="start a new run from this checkpoint's weights")
     p.add_argument("--no-export", action="store_true")
     p.add_argument("--export-to", default=None, help="model path (default <run>/export/)")
     p.add_argument(

@@ -42,7 +42,7 @@ class DataConfig:
     # None: demo and target both come from `root`.
     demo_root: str | None = None
     # Data-helper preset that `awda train` generates when `root` is missing (None: never).
-    generate_preset: str | None = "cpu"
+    generate_preset: str | None = "hour"
     use_ts: bool = True  # trajectory synthesis; off = the "no additional data" ablation
     ts_fraction: float = 1 / 3  # share of training draws that are TS self-pairs
     gt_points: int = 50  # ground-truth points sampled evenly over the target trajectory

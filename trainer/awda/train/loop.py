@@ -39,7 +39,7 @@ def _check(cfg: Config) -> None:
         )
 
 
-def _step_loss(
+def step_loss(
     net: torch.nn.Module,
     batch: dict[str, torch.Tensor],
     demo: torch.Tensor,
@@ -106,8 +106,12 @@ def validation_loaders(
     return out
 
 
-def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
-    """Train (or resume) `cfg` in `run_dir`; returns the last metrics. DDP under torchrun."""
+def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> dict[str, Any]:
+    """Train (or resume) `cfg` in `run_dir`; returns the last metrics. DDP under torchrun.
+
+    `init`: a checkpoint whose weights a new run starts from (fine-tuning with other
+    settings; the optimiser and the step count start afresh). Ignored when resuming.
+    """
     run_dir = Path(run_dir)
     _check(cfg)
     dist = ddp.setup(cfg.device)
@@ -125,6 +129,8 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
         torch.set_rng_state(state["rng"])
         step = state["step"]
         elapsed = state.get("elapsed_s", 0.0)
+    elif init is not None:
+        model.load_state_dict(torch.load(init, map_location="cpu", weights_only=True)["model"])
     else:
         _init_depth(model, data)
     # On the device before the optimiser exists, so its loaded state lands there too.
@@ -170,7 +176,7 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
         if cfg.adm:  # seeded by the step, so a resumed run mixes the same way
             gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step * 97 + dist.rank)
             demo, obs = asymmetric_demo_mixup(demo, obs, cfg.adm_prob, gen)
-        loss, sets, extras = _step_loss(net, batch, demo, obs, cfg)
+        loss, sets, extras = step_loss(net, batch, demo, obs, cfg)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

@@ -120,9 +120,7 @@ def _sample(
         # crop, translate and colour are drawn separately for each, unless the geometry
         # is shared (then only colour differs).
         fh, fv = rng.random() < cfg.augment.flip_h, rng.random() < cfg.augment.flip_v
-        demo_frames, shared = augment_clip(
-            demo.frames[idx], rng, cfg.augment, m.image_size, fh, fv
-        )
+        demo_frames, shared = augment_clip(demo.frames[idx], rng, cfg.augment, m.image_size, fh, fv)
         obs, affine = augment_clip(
             target.frames[:1],
             rng,
