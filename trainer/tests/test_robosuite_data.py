@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 import pytest
+from optional import needs_robosuite
 
 from awda.data import robosuite_tasks as rt
 from awda.data import splits
@@ -83,7 +84,7 @@ def test_store_refuses_a_root_with_a_leaked_heldout_task(tmp_path) -> None:
 
 
 def test_one_panda_trajectory_per_origin(tmp_path) -> None:
-    pytest.importorskip("robosuite")
+    needs_robosuite()
     from awda.data import generate as gen
     from awda.data import robosuite_generate as rg
 

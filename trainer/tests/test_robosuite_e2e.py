@@ -9,10 +9,11 @@ from __future__ import annotations
 import json
 
 import pytest
+from optional import needs_robosuite
 
 from awda.eval.link import find_runtime
 
-pytest.importorskip("robosuite")
+needs_robosuite()
 try:
     RUNTIME = str(find_runtime())
 except FileNotFoundError:

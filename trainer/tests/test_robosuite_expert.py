@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from optional import needs_robosuite
 
-pytest.importorskip("robosuite")
+needs_robosuite()
 
 
 @pytest.mark.parametrize("robot", ["panda", "sawyer"])

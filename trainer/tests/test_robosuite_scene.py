@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from optional import needs_robosuite
 
 from awda.data import robosuite_tasks as rt
 from awda.sim import camera as cam
 
-pytest.importorskip("robosuite")
+needs_robosuite()
 
 
 def test_sixteen_tasks_and_the_heldout_pair() -> None:

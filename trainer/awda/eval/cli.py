@@ -4,7 +4,35 @@ out), both through the `awda-run` binary. Heavy imports happen inside the handle
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
+from typing import Any
+
+# Exit status of `awda eval` and `awda demo`: 0 when every episode ran (a failed task
+# included), FAULT_EXIT when some episode ended in a fault, 2 for a usage error.
+FAULT_EXIT = 3
+EXIT_STATUS_HELP = (
+    "exit status: 0 when every episode ran to an outcome (failing the task is an outcome), "
+    f"{FAULT_EXIT} when any episode ended in a fault (runtime crash or hang, garbage or an "
+    "error from the runtime, a refused model, a bridge error), 2 for nothing to evaluate"
+)
+DEMO_EXIT_STATUS_HELP = (
+    "exit status: 0 when the episode ran to an outcome (success or a failed task), "
+    f"{FAULT_EXIT} when it ended in a fault (runtime crash or hang, garbage or an error "
+    "from the runtime, a refused model, a bridge error)"
+)
+
+
+def _faults(summary: dict[str, Any]) -> dict[str, int]:
+    """Fault reasons and their counts over every mode of an evaluation summary."""
+    from awda.eval.outcome import is_fault
+
+    out: dict[str, int] = {}
+    for entry in summary.values():
+        for reason, n in entry.get("failures", {}).items():
+            if is_fault(reason):
+                out[reason] = out.get(reason, 0) + n
+    return out
 
 
 def _checkpoint_models(args: argparse.Namespace, out: Path) -> list[Path]:
@@ -70,7 +98,17 @@ def cmd_eval(args: argparse.Namespace) -> int:
         max_steps=args.max_steps,
     )
     print((out / "summary.md").read_text())
-    return 0 if summary else 1
+    if not summary:
+        return 1
+    faults = _faults(summary)
+    if faults:
+        listed = ", ".join(f"{k} {v}" for k, v in sorted(faults.items()))
+        print(
+            f"awda eval: episodes ended in a fault: {listed} (see {out}/episodes.jsonl)",
+            file=sys.stderr,
+        )
+        return FAULT_EXIT
+    return 0
 
 
 def cmd_predict(args: argparse.Namespace) -> int:
@@ -92,6 +130,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from awda.eval.demo import describe, run_demo
+    from awda.eval.outcome import is_fault
 
     row = run_demo(
         Path(args.model),
@@ -99,8 +138,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
         Path(args.out),
         seed=args.seed,
         record=Path(args.record) if args.record else None,
+        runtime=args.runtime,
     )
     print(describe(row))
+    if is_fault(row["failure"]):
+        print(
+            f"awda demo: the episode ended in a fault: {row.get('fault_detail')}", file=sys.stderr
+        )
+        return FAULT_EXIT
     return 0
 
 
@@ -124,12 +169,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `awda eval`, `awda predict`, `awda demo` and `awda golden`."""
     from awda.eval.demo import DEFAULT_MODEL, DEFAULT_TASK
 
-    d = subparsers.add_parser("demo", help="the shipped model does one held-out episode")
+    d = subparsers.add_parser(
+        "demo",
+        help="the shipped model does one held-out episode",
+        description="The shipped model does one held-out task episode through awda-run.",
+        epilog=DEMO_EXIT_STATUS_HELP,
+    )
     d.add_argument("--model", default=str(DEFAULT_MODEL), help="ONNX model")
     d.add_argument("--task", default=DEFAULT_TASK, help="held-out task")
     d.add_argument("--seed", type=int, default=0, help="picks the variation")
     d.add_argument("--out", default="out/demo", help="output folder")
     d.add_argument("--record", default=None, help="awda-run --record FILE of the episode")
+    d.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
     d.set_defaults(func=cmd_demo)
 
     g = subparsers.add_parser("golden", help="regenerate a shipped model's golden outputs")
@@ -139,7 +190,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     g.add_argument("--overwrite", action="store_true", help="replace goldens that changed")
     g.set_defaults(func=cmd_golden)
 
-    e = subparsers.add_parser("eval", help="closed-loop evaluation on held-out tasks via awda-run")
+    e = subparsers.add_parser(
+        "eval",
+        help="closed-loop evaluation on held-out tasks via awda-run",
+        description="Closed-loop evaluation on held-out tasks through awda-run.",
+        epilog=EXIT_STATUS_HELP,
+    )
     e.add_argument("--model", default=None, help="ONNX model (manifest beside it)")
     e.add_argument("--run", default=None, help="training run folder (with --checkpoints)")
     e.add_argument(
@@ -166,7 +222,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="data/metaworld-small",
         help="data root holding the eval pool (demos of held-out tasks)",
     )
-    e.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
+    e.add_argument(
+        "--runtime",
+        default=None,
+        help="awda-run binary (default: $AWDA_RUN, then cargo target folders, then PATH)",
+    )
     e.add_argument("--profile", default=None, help="robot profile TOML")
     e.add_argument("--max-steps", type=int, default=500)
     e.add_argument("--no-pictures", action="store_true")

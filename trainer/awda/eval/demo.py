@@ -28,9 +28,16 @@ def ensure_pool(root: Path, task: str, demos: int = POOL_DEMOS) -> None:
 
 
 def run_demo(
-    model: Path, task: str, out: Path, seed: int = 0, record: Path | None = None
+    model: Path,
+    task: str,
+    out: Path,
+    seed: int = 0,
+    record: Path | None = None,
+    runtime: str | None = None,
 ) -> dict[str, Any]:
-    """One episode of `task` with a fresh variation; returns its results row."""
+    """One episode of `task` with a fresh variation; returns its results row (a fault
+    is in it as `failure`, see `awda.eval.outcome.is_fault`). `runtime`: the awda-run
+    binary (None: found as `find_runtime` does)."""
     from awda.eval import results
     from awda.eval.evaluate import evaluate
     from awda.eval.link import find_runtime
@@ -50,7 +57,7 @@ def run_demo(
         workers=1,
         out=episode,
         data_root=pool,
-        runtime=str(find_runtime()),
+        runtime=str(find_runtime(runtime)),
         profile=str(DEFAULT_PROFILE),
         record=record,
         log=lambda _: None,

@@ -30,8 +30,15 @@ class RuntimeFault(RuntimeError):
 
 
 def find_runtime(explicit: str | None = None) -> Path:
-    """The `awda-run` binary: explicit path, $AWDA_RUN, cargo target folders, then PATH."""
-    candidates = [explicit, os.environ.get("AWDA_RUN")]
+    """The `awda-run` binary: explicit path, $AWDA_RUN, cargo target folders, then PATH.
+
+    An explicit path is taken as given: one that is not an executable file is an error,
+    never a reason to run another binary found elsewhere."""
+    if explicit:
+        if Path(explicit).is_file() and os.access(explicit, os.X_OK):
+            return Path(explicit)
+        raise FileNotFoundError(f"{explicit}: not an executable awda-run binary")
+    candidates = [os.environ.get("AWDA_RUN")]
     target = os.environ.get("CARGO_TARGET_DIR")
     if target:
         candidates.append(str(Path(target) / "release" / "awda-run"))
