@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from awda.data import storage
 from awda.data.splits import HELDOUT_TASKS
 from awda.data.storage import TrajectoryStore, save_trajectory
 from awda.train.adm import asymmetric_demo_mixup
@@ -112,15 +113,6 @@ def test_presets_exist_with_paper_settings() -> None:
     assert load_config("quick").loss.attr_weight == 0.2
 
 
-def test_heldout_task_in_training_data_is_refused(tmp_path) -> None:
-    root = write_dataset(tmp_path, tasks=1, train=2, val=0, synth=0)
-    leak = make_trajectory(0, 99, "train")
-    leak.task = HELDOUT_TASKS[0]
-    save_trajectory(leak, root)
-    with pytest.raises(ValueError, match="held-out"):
-        TrainPairs(TrajectoryStore(root), load_config("quick").resolved())
-
-
 def test_unreadable_file_is_redrawn_with_a_warning(tmp_path) -> None:
     root = write_dataset(tmp_path, tasks=1, train=3, val=0, synth=0)
     ds = TrainPairs(TrajectoryStore(root), load_config("quick").resolved())
@@ -146,11 +138,21 @@ def test_demos_from_another_root_pair_other_variations(tmp_path, monkeypatch) ->
     assert val[0]["demo"].shape[0] == cfg.model.frames
 
 
-def test_heldout_task_among_the_demos_is_refused(tmp_path) -> None:
-    targets = TrajectoryStore(write_dataset(tmp_path / "a", tasks=1, train=2, val=0, synth=0))
-    root = write_dataset(tmp_path / "b", tasks=1, train=2, val=0, synth=0)
-    leak = make_trajectory(0, 99, "train")
+@pytest.mark.parametrize("where", ["targets", "demos", "ts"])
+def test_heldout_task_in_training_data_is_refused(tmp_path, monkeypatch, where) -> None:
+    """TrainPairs refuses a held-out task among its targets, its demos or its TS
+    trajectories by itself: the store's own refusal (tested in test_data_storage) is
+    switched off here, so it cannot be what raises."""
+    monkeypatch.setattr(storage, "ALL_HELDOUT_TASKS", ())
+    targets = write_dataset(tmp_path / "a", tasks=1, train=2, val=0, synth=1)
+    demos = write_dataset(tmp_path / "b", tasks=1, train=2, val=0, synth=0)
+    leak = make_trajectory(0, 99, "train", origin="synth" if where == "ts" else "expert")
     leak.task = HELDOUT_TASKS[0]
-    save_trajectory(leak, root)
-    with pytest.raises(ValueError, match="held-out"):
-        TrainPairs(targets, load_config("quick").resolved(), TrajectoryStore(root))
+    leaked = save_trajectory(leak, demos if where == "demos" else targets)
+    cfg = load_config("quick").resolved()
+    assert cfg.data.use_ts
+    with pytest.raises(ValueError, match="held-out tasks in the training data"):
+        TrainPairs(TrajectoryStore(targets), cfg, TrajectoryStore(demos))
+    # the control: the same stores without the leaked file are accepted
+    leaked.unlink()
+    TrainPairs(TrajectoryStore(targets), cfg, TrajectoryStore(demos))
