@@ -62,15 +62,26 @@ def test_mining_in_generated_data(root: Path) -> None:
 
 
 def test_ts_goes_through_its_targets(root: Path, cfg) -> None:
+    """Each TS trajectory reaches its targets in order; a target it reports reached is
+    within the tolerance at some step after the previous one was reached (the box is
+    reachable by construction, so at least one target per trajectory is reached)."""
     store = TrajectoryStore(root)
-    for e in store.entries(origin="synth"):
+    entries = store.entries(origin="synth")
+    assert entries
+    for e in entries:
         t = store.load(e)
         info = t.provenance["rollout"]
         targets = np.array(info["targets"])
         assert 1 <= len(targets) <= 3 and len(info["reached"]) == len(targets)
+        assert any(info["reached"]), (e, info)
+        after = 0  # the step at which the previous reached target was reached
         for target, reached in zip(targets, info["reached"], strict=True):
-            d = np.linalg.norm(t.tcp - target, axis=1).min()
-            assert not reached or d <= cfg.synth.tolerance + 1e-6
+            near = np.flatnonzero(
+                np.linalg.norm(t.tcp[after:] - target, axis=1) <= cfg.synth.tolerance + 1e-6
+            )
+            assert near.size or not reached, (e, target, info)
+            if reached:
+                after += int(near[0])
 
 
 def test_rerun_skips_and_is_deterministic(root: Path, cfg, tmp_path: Path) -> None:

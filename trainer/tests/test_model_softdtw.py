@@ -67,8 +67,10 @@ def test_gradcheck(gamma: float) -> None:
     g = torch.Generator().manual_seed(2)
     x = torch.rand(2, 7, 4, generator=g, dtype=torch.float64, requires_grad=True)
     y = torch.rand(2, 5, 4, generator=g, dtype=torch.float64, requires_grad=True)
-    assert torch.autograd.gradcheck(lambda a, b: soft_dtw(a, b, gamma), (x, y))
-    assert torch.autograd.gradgradcheck is not None  # second order is not needed by training
+    # both inputs, float64, against finite differences (raises with the mismatch)
+    assert torch.autograd.gradcheck(lambda a, b: soft_dtw(a, b, gamma), (x, y), atol=1e-6)
+    # Second order is not provided: the hand-written backward works on saved, detached
+    # tensors, and training never differentiates it twice, so gradgradcheck is not run.
 
 
 def test_float32_input_matches_float64() -> None:
