@@ -85,10 +85,34 @@ def test_faults_are_recorded_and_evaluation_goes_on(scene, monkeypatch, fault, r
         b.drop()
 
 
-def test_missing_binary_is_a_recorded_fault(scene):
+def test_missing_binary_is_a_recorded_fault(scene, tmp_path):
+    """The bridge raises (it cannot start the runtime); the episode runner records that
+    as a `bridge_error` row, a fault that makes `awda eval` exit non-zero."""
+    from awda.eval.episodes import EpisodeSpec
+    from awda.eval.outcome import is_fault
+    from awda.eval.runner import RunSettings, run_episodes
+
     b = Bridge(["/nonexistent/awda-run"], read_profile(DEFAULT_PROFILE))
     with pytest.raises(FileNotFoundError):
         b.run(scene, 0, 7, plan=_plan(scene), max_steps=5)
+    settings = RunSettings(
+        runtime="/nonexistent/awda-run",
+        profile=str(DEFAULT_PROFILE),
+        model=None,
+        model_id="oracle",
+        mode="oracle",
+        image_size=64,
+        render_size=64,
+        out=str(tmp_path),
+        pictures=False,
+        max_steps=5,
+        oracle_iters=5,
+    )
+    rows = []
+    run_episodes([EpisodeSpec("reach-v3", 0, 7, None, None)], settings, 1, rows.append)
+    (row,) = rows
+    assert row["failure"] == "bridge_error" and is_fault(row["failure"]), row
+    assert "FileNotFoundError" in row["fault_detail"] and not row["success"]
 
 
 def test_runtime_killed_from_outside_mid_episode(scene, monkeypatch):
