@@ -76,6 +76,7 @@ fn pick_and_place_moves_the_block() {
     let block = Block {
         centre: [0.02, 0.71],
         half: [0.02, 0.02],
+        bottom: 0.0,
         top: 0.04,
     };
     let goal = [0.15, 0.8, 0.15];

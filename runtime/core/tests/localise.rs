@@ -23,6 +23,7 @@ fn puck(dx: f32, dy: f32) -> Block {
     Block {
         centre: [c[0] + dx, c[1] + dy],
         half: [0.02, 0.02],
+        bottom: 0.0,
         top: 0.04,
     }
 }
@@ -115,6 +116,7 @@ fn specks_below_the_minimum_size_are_not_objects() {
     let speck = Block {
         centre: c,
         half: [0.0015, 0.0015],
+        bottom: 0.0,
         top: 0.03,
     };
     let data = render(&k(), &camera_pose(TCP), &[speck], Some(0.0));
@@ -193,17 +195,29 @@ fn malformed_images_are_refused() {
 
 #[test]
 fn the_fingers_above_the_ceiling_are_not_objects() {
-    // a "finger" block reaching up to the fingertips, in the image corner
+    // a finger hanging from the hand down to the fingertips (the tcp), in view
     let c = below_camera();
     let finger = Block {
-        centre: [c[0] - 0.12, c[1] + 0.12],
-        half: [0.01, 0.01],
-        top: TCP[2] + 0.02,
+        centre: [c[0] - 0.04, c[1] + 0.03],
+        half: [0.008, 0.01],
+        bottom: TCP[2],
+        top: TCP[2] + 0.04,
     };
     let data = render(&k(), &camera_pose(TCP), &[finger], Some(0.0));
-    // the finger's side faces are below the ceiling, so a few pixels may survive;
-    // they must not be taken for an object near the centre
-    if let Ok(f) = locate(&data) {
-        assert!(f.position[0] < c[0] - 0.1, "{f:?}");
-    }
+    // the control: with the ceiling above the hand, the finger is taken for an object
+    let obs = observation(&k(), camera_pose(TCP), &data);
+    let seen = Localiser::default()
+        .locate(&obs, &k(), &profile().depth, TCP[2] + 0.1)
+        .expect("the finger is in view");
+    assert!(close(seen.position[0], finger.centre[0], 0.005), "{seen:?}");
+    assert!(close(seen.position[2], finger.top, 0.002), "{seen:?}");
+    // with the ceiling below the fingertips (what `locate` passes), it is not
+    assert_eq!(locate(&data), Err(LocaliseError::NoObject));
+    // and beside a real object, the object is what is found, at its own top
+    let b = puck(0.02, 0.01);
+    let data = render(&k(), &camera_pose(TCP), &[finger, b], Some(0.0));
+    let f = locate(&data).unwrap();
+    assert_eq!(f.components, 1, "{f:?}");
+    assert!(close(f.position[0], b.centre[0], 0.003), "{f:?} vs {b:?}");
+    assert!(close(f.position[2], b.top, 0.002), "{f:?}");
 }

@@ -81,6 +81,7 @@ fn control_steps_allocate_nothing() {
     let block = Block {
         centre: [pose.position[0], pose.position[1]],
         half: [0.02, 0.02],
+        bottom: 0.0,
         top: 0.04,
     };
     let data = render(&k, &pose, &[block], Some(0.0));

@@ -157,12 +157,54 @@ fn grasp_hovers_centres_descends_closes_lifts() {
     assert!(g.held);
 }
 
+/// The hand's positions along a grasp run by `run_grasp` from `hand` (the same ideal
+/// robot: the hand goes where it is sent).
+fn path(hand: [f32; 3], steps: &[GraspStep]) -> Vec<[f32; 3]> {
+    let l = limits();
+    let mut tcp = hand;
+    let mut out = vec![tcp];
+    for s in steps {
+        if let GraspStep::Act { delta, .. } = s {
+            for i in 0..3 {
+                tcp[i] += delta[i] * l.action.metres_per_unit;
+            }
+            out.push(tcp);
+        }
+    }
+    out
+}
+
 #[test]
 fn grasp_without_an_object_descends_blind_to_the_guess() {
-    let guess = [0.0, 0.7, 0.02];
-    let (g, steps, _) = run_grasp(None, guess, [0.0, 0.7, 0.17]);
+    let l = limits();
+    // high enough that a descent offset below the guess would not be cut by the table
+    let guess = [0.05, 0.68, 0.1];
+    let hand = [0.0, 0.7, 0.25];
+    let (g, steps, tcp) = run_grasp(None, guess, hand);
     assert!(matches!(steps.last().unwrap(), GraspStep::Done { .. }));
     assert!(g.object.is_none());
+    // the lowest point is the guess itself (no descent offset without a fix), centred
+    let points = path(hand, &steps);
+    assert_eq!(*points.last().unwrap(), tcp);
+    let lowest =
+        points.iter().copied().fold(
+            [0.0, 0.0, f32::INFINITY],
+            |a, p| if p[2] < a[2] { p } else { a },
+        );
+    let err: f32 = (0..3)
+        .map(|i| (lowest[i] - guess[i]).powi(2))
+        .sum::<f32>()
+        .sqrt();
+    assert!(err <= l.motion.tolerance + 1e-4, "{lowest:?} vs {guess:?}");
+    // then it closed and lifted straight up from there
+    assert!(
+        (tcp[0] - lowest[0]).abs() < 1e-3 && (tcp[1] - lowest[1]).abs() < 1e-3,
+        "{tcp:?} from {lowest:?}"
+    );
+    assert!(
+        tcp[2] > lowest[2] + l.grasp.lift_height - 2.0 * l.motion.tolerance,
+        "{tcp:?} from {lowest:?}"
+    );
 }
 
 #[test]

@@ -33,7 +33,9 @@ pub struct Block {
     pub centre: [f32; 2],
     /// Half sizes in x, y.
     pub half: [f32; 2],
-    /// Top height (bottom at the table, z = 0).
+    /// Bottom height (0: standing on the table; above it: floating, like a finger).
+    pub bottom: f32,
+    /// Top height.
     pub top: f32,
 }
 
@@ -76,7 +78,7 @@ pub fn render(k: &Intrinsics, pose: &Pose, blocks: &[Block], table: Option<f32>)
                 }
             }
             for b in blocks {
-                let lo = [b.centre[0] - b.half[0], b.centre[1] - b.half[1], 0.0];
+                let lo = [b.centre[0] - b.half[0], b.centre[1] - b.half[1], b.bottom];
                 let hi = [b.centre[0] + b.half[0], b.centre[1] + b.half[1], b.top];
                 let (mut t0, mut t1) = (0.0f32, f32::INFINITY);
                 let mut hit = true;
