@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Builds the no_std probe with panic = "abort" and shows that the archive needs no std:
 # it defines no std symbol and its only undefined symbols are the C memory routines
-# every target provides (memcpy & co.).
+# every target provides (memcpy & co.). Then it runs the self-test, and a deliberate panic
+# that must stop the program (the panic handler traps) instead of hanging it; both run
+# under a timeout, so a hang fails within seconds.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 target="${CARGO_TARGET_DIR:-target}/probe"
@@ -25,10 +27,30 @@ if [ -n "$undefined" ]; then
 fi
 symbols=$(readelf -sW "$obj")
 grep -q ' GLOBAL DEFAULT .* awda_probe_selftest$' <<<"$symbols" || { echo "probe: entry point missing" >&2; exit 1; }
-# Run the firmware path once from C (the C program brings libc's memcpy, nothing else).
+grep -q ' GLOBAL DEFAULT .* awda_probe_panic_selftest$' <<<"$symbols" || { echo "probe: panic entry point missing" >&2; exit 1; }
+# Run the firmware path once from C (the C program brings libc's memcpy, nothing else),
+# under a timeout: a panic traps (a failure), and a hang of any kind fails too.
+LIMIT=10
 exe=$(mktemp)
-trap 'rm -f "$obj" "$exe"' EXIT
+panics=$(mktemp)
+trap 'rm -f "$obj" "$exe" "$panics"' EXIT
 printf 'int awda_probe_selftest(void);\nint main(void) { return awda_probe_selftest() != 0; }\n' |
     cc -x c - -x none "$lib" -o "$exe"
-"$exe" || { echo "probe: selftest failed" >&2; exit 1; }
+status=0
+{ timeout -k 2 "$LIMIT" "$exe"; } 2>/dev/null || status=$?
+case $status in
+    0) ;;
+    124|137) echo "probe: selftest hung (killed after ${LIMIT} s)" >&2; exit 1 ;;
+    *) echo "probe: selftest failed (exit status $status)" >&2; exit 1 ;;
+esac
+# A panic must stop the program with a failure, within seconds: an index out of bounds.
+printf 'int awda_probe_panic_selftest(unsigned long);\nint main(void) { return awda_probe_panic_selftest(7) * 0; }\n' |
+    cc -x c - -x none "$lib" -o "$panics"
+status=0
+{ timeout -k 2 "$LIMIT" "$panics"; } 2>/dev/null || status=$?
+case $status in
+    0) echo "probe: a panic returned normally" >&2; exit 1 ;;
+    124|137) echo "probe: a panic hung the program (killed after ${LIMIT} s)" >&2; exit 1 ;;
+    *) echo "probe: a panic stops the program (exit status $status)" ;;
+esac
 echo "probe: $lib links without std ($(du -h "$lib" | cut -f1))"

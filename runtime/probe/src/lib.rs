@@ -3,7 +3,8 @@
 //!
 //! `awda_probe_selftest` walks the firmware path once: decode a `State` frame from a
 //! byte stream, run a control step, encode the `Command` frame. `check.sh` builds the
-//! archive and shows that it references no `std` symbol.
+//! archive, shows that it references no `std` symbol, runs the self-test and shows that a
+//! panic (`awda_probe_panic_selftest`) stops the program on a trap instead of hanging.
 #![no_std]
 #![deny(missing_docs)]
 
@@ -121,9 +122,52 @@ pub extern "C" fn awda_probe_selftest() -> i32 {
     }
 }
 
+/// Panics on purpose with an index out of bounds (for `index` >= 4): `check.sh` calls
+/// it to show that a panic stops the program with a failure instead of hanging it.
+#[no_mangle]
+pub extern "C" fn awda_probe_panic_selftest(index: usize) -> i32 {
+    let table = [0i32, 1, 2, 3];
+    table[index]
+}
+
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {
-    // A firmware would trip its motor watchdog here; the probe just stops.
+    // A firmware would trip its motor watchdog here; the probe stops on a trap, so a
+    // panic is an observable failure (SIGILL on a host), never a silent hang.
+    trap()
+}
+
+/// Executes an undefined instruction: the CPU faults and the program stops.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+fn trap() -> ! {
+    // SAFETY: `ud2` only raises an invalid-opcode fault; it touches no memory.
+    unsafe { core::arch::asm!("ud2", options(noreturn, nomem, nostack)) }
+}
+
+/// Executes an undefined instruction: the CPU faults and the program stops.
+#[cfg(any(target_arch = "arm", target_arch = "aarch64"))]
+fn trap() -> ! {
+    // SAFETY: `udf` only raises an undefined-instruction fault; it touches no memory.
+    unsafe { core::arch::asm!("udf #0", options(noreturn, nomem, nostack)) }
+}
+
+/// Executes an illegal instruction: the CPU faults and the program stops.
+#[cfg(any(target_arch = "riscv32", target_arch = "riscv64"))]
+fn trap() -> ! {
+    // SAFETY: `unimp` only raises an illegal-instruction fault; it touches no memory.
+    unsafe { core::arch::asm!("unimp", options(noreturn, nomem, nostack)) }
+}
+
+/// No trap instruction known for this target: stop here (the watchdog's job).
+#[cfg(not(any(
+    target_arch = "x86",
+    target_arch = "x86_64",
+    target_arch = "arm",
+    target_arch = "aarch64",
+    target_arch = "riscv32",
+    target_arch = "riscv64"
+)))]
+fn trap() -> ! {
     loop {
         core::hint::spin_loop();
     }
