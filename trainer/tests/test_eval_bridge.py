@@ -89,7 +89,7 @@ def test_missing_binary_is_a_recorded_fault(scene, tmp_path):
     """The bridge raises (it cannot start the runtime); the episode runner records that
     as a `bridge_error` row, a fault that makes `awda eval` exit non-zero."""
     from awda.eval.episodes import EpisodeSpec
-    from awda.eval.outcome import is_fault
+    from awda.eval.results import is_fault
     from awda.eval.runner import RunSettings, run_episodes
 
     b = Bridge(["/nonexistent/awda-run"], read_profile(DEFAULT_PROFILE))

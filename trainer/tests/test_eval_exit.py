@@ -11,8 +11,7 @@ import pytest
 
 from awda.cli import main
 from awda.eval.cli import FAULT_EXIT
-from awda.eval.outcome import is_fault
-from awda.eval.results import read_rows
+from awda.eval.results import is_fault, read_rows
 
 FAKE = Path(__file__).with_name("eval_fake_runtime.py")
 

@@ -25,7 +25,7 @@ DEMO_EXIT_STATUS_HELP = (
 
 def _faults(summary: dict[str, Any]) -> dict[str, int]:
     """Fault reasons and their counts over every mode of an evaluation summary."""
-    from awda.eval.outcome import is_fault
+    from awda.eval.results import is_fault
 
     out: dict[str, int] = {}
     for entry in summary.values():
@@ -130,7 +130,7 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     from awda.eval.demo import describe, run_demo
-    from awda.eval.outcome import is_fault
+    from awda.eval.results import is_fault
 
     row = run_demo(
         Path(args.model),

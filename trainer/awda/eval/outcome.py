@@ -11,14 +11,6 @@ from awda.eval.expert import Reference
 REACH_TOLERANCE = 0.04  # m: the tcp came this close to the expert's interaction point
 LIFT_HEIGHT = 0.05  # m: the object rose this much above its start = lifted
 REASONS = ("target_not_reached", "grasp_failed", "object_dropped", "ran_out_of_steps")
-# An episode that ended in a fault (not a failed task): the runtime crashed, hung, sent
-# garbage or an error, or refused the model (runtime_*), or the bridge itself broke.
-BRIDGE_ERROR = "bridge_error"
-
-
-def is_fault(reason: str | None) -> bool:
-    """True for a fault reason (`runtime_*`, `bridge_error`), False for a task outcome."""
-    return bool(reason) and (reason.startswith("runtime_") or reason == BRIDGE_ERROR)
 
 
 def failure_reason(

@@ -7,6 +7,16 @@ import os
 from pathlib import Path
 from typing import Any
 
+# An episode that ended in a fault (not a failed task): the runtime crashed, hung, sent
+# garbage or an error, or refused the model (runtime_*), or the bridge itself broke.
+BRIDGE_ERROR = "bridge_error"
+
+
+def is_fault(reason: str | None) -> bool:
+    """True for a fault reason (`runtime_*`, `bridge_error`), False for a task outcome
+    (None: a success, or one of `awda.eval.outcome.REASONS`)."""
+    return bool(reason) and (reason.startswith("runtime_") or reason == BRIDGE_ERROR)
+
 
 def episode_key(row: dict[str, Any]) -> tuple[str, str, str, int]:
     """What identifies an episode across runs of the same evaluation."""
