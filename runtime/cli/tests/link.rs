@@ -395,21 +395,38 @@ fn errors_are_answered_and_followed_by_holds_until_the_next_episode() {
     child.wait().unwrap();
 }
 
-#[test]
-fn a_wrong_protocol_version_is_refused_and_closed() {
+/// Sends one Hello, expects an Error with `code` and the link closed after it.
+fn refused_hello(protocol: u8, robot_name: &str, code: ErrorCode) {
     let (mut child, mut robot) = spawn(&[]);
     robot.send(&Message::Hello(Hello {
-        protocol: PROTOCOL_VERSION,
-        robot: heapless::String::try_from("other-robot").unwrap(),
+        protocol,
+        robot: heapless::String::try_from(robot_name).unwrap(),
     }));
     robot.recv(|m| {
         assert!(
-            matches!(m, Message::Error(ref e) if e.code == ErrorCode::BadInput),
+            matches!(m, Message::Error(ref e) if e.code == code),
             "{m:?}"
         )
     });
     assert!(robot.next_frame().is_none(), "closed after a refused hello");
     child.wait().unwrap();
+}
+
+#[test]
+fn a_wrong_protocol_version_is_refused_and_closed() {
+    // the right robot: only the version is wrong
+    let name = profile().name;
+    refused_hello(PROTOCOL_VERSION + 1, name.as_str(), ErrorCode::Version);
+    refused_hello(
+        PROTOCOL_VERSION.wrapping_sub(1),
+        name.as_str(),
+        ErrorCode::Version,
+    );
+}
+
+#[test]
+fn a_wrong_robot_is_refused_and_closed() {
+    refused_hello(PROTOCOL_VERSION, "other-robot", ErrorCode::BadInput);
 }
 
 #[test]
