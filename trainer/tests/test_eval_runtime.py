@@ -1,6 +1,8 @@
-"""Through the real `awda-run` binary (skipped until it is built): an oracle episode,
-the runtime killed mid-episode, and (with AWDA_EVAL_MODEL=path/to/quick.onnx and an eval
-pool under AWDA_EVAL_DATA, default data/ci) the CI two-episode model evaluation."""
+"""Through the real `awda-run` binary (skipped until it is built, a failure under CI): an
+oracle episode that succeeds, the runtime killed mid-episode, and a two-episode model
+evaluation without faults: the model is AWDA_EVAL_MODEL (default: the shipped
+models/metaworld-cpu.onnx), its eval pool AWDA_EVAL_DATA (default: two expert demos of
+button-press generated here)."""
 
 from __future__ import annotations
 
@@ -11,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from awda.eval.bridge import Bridge, Timeouts
-from awda.eval.link import DEFAULT_PROFILE, find_runtime
+from awda.eval.checks import contains_in_order, primitive_sequence
+from awda.eval.link import DEFAULT_PROFILE, REPO, find_runtime
 from awda.link.profile import read_profile
 
 try:
@@ -48,7 +51,13 @@ def test_oracle_episode_through_the_runtime(scene):
         b.drop()
     assert r.fault is None, r.fault
     assert len(r.plan) == 5 and r.trace and r.summary is not None
-    assert r.steps == 500 or r.success
+    # the oracle succeeds: it moves, grasps the puck and carries it over the wall to the
+    # goal (Meta-World ends the episode at success, puck in hand: the expert the oracle
+    # is fitted to never releases before it, so neither does the plan)
+    assert r.success and r.summary["success"], (r.steps, r.trace)
+    seq = primitive_sequence({"trace": r.trace})
+    assert contains_in_order(seq, ["Move", "Grasp", "Carry"]), seq
+    assert any(w["attributes"] & 1 for w in r.plan), r.plan  # object-in-gripper waypoints
 
 
 def test_runtime_killed_mid_episode_is_a_recorded_failure(scene):
@@ -75,25 +84,32 @@ def test_runtime_killed_mid_episode_is_a_recorded_failure(scene):
         b.drop()
 
 
-@pytest.mark.skipif("AWDA_EVAL_MODEL" not in os.environ, reason="no AWDA_EVAL_MODEL given")
 def test_ci_two_episode_model_evaluation(tmp_path):
+    from awda.eval.demo import ensure_pool
     from awda.eval.evaluate import evaluate
-    from awda.eval.results import read_rows
+    from awda.eval.results import is_fault, read_rows
 
+    model = Path(os.environ.get("AWDA_EVAL_MODEL", REPO / "models" / "metaworld-cpu.onnx"))
+    data = os.environ.get("AWDA_EVAL_DATA")
+    if data is None:
+        data = tmp_path / "pool"
+        ensure_pool(data, "button-press-v3")
     summary = evaluate(
-        models=[Path(os.environ["AWDA_EVAL_MODEL"])],
+        models=[model],
         oracle=False,
         tasks=["button-press-v3"],
         episodes=2,
         seed=0,
         workers=1,
-        out=tmp_path,
-        data_root=Path(os.environ.get("AWDA_EVAL_DATA", "data/ci")),
+        out=tmp_path / "eval",
+        data_root=Path(data),
         runtime=RUNTIME,
         profile=str(DEFAULT_PROFILE),
+        pictures=False,
+        max_steps=150,  # faults show early; the task outcome is not what is tested
         log=lambda _s: None,
     )
-    rows = read_rows(tmp_path / "episodes.jsonl")
-    assert len(rows) == 2 and all(r["failure"] != "bridge_error" for r in rows)
-    assert all(not (r["failure"] or "").startswith("runtime_") for r in rows), rows
+    rows = read_rows(tmp_path / "eval" / "episodes.jsonl")
+    assert len(rows) == 2 and not any(is_fault(r["failure"]) for r in rows), rows
+    assert all(r["plan"] and r["trace"] and r["summary"] for r in rows), rows
     assert summary["model"]["tasks"]["button-press-v3"]["episodes"] == 2
