@@ -62,15 +62,25 @@ test-rust: setup
 test-python: setup test-rust
 	$(VENV)/bin/pytest -q trainer/tests
 
-# End to end: a quick model trained and exported, then a two-episode held-out
-# evaluation through awda-run.
+# End to end, asserting outcomes (python -m awda.eval.checks; `awda eval` itself exits
+# non-zero on any fault): a quick model trained and exported, then a two-episode
+# held-out evaluation through awda-run without faults and with its plans inside the
+# workspace; a Meta-World oracle episode of pick-place-wall that succeeds by a grasp and
+# a carry; the shipped model's golden sessions replayed bit for bit.
 CI_OUT := out/ci
+AWDA_RUN_BIN := $(or $(CARGO_TARGET_DIR),target)/release/awda-run
+CHECK := $(PY) -m awda.eval.checks
 test-e2e: setup test-rust
-	rm -rf $(CI_OUT)
+	rm -rf $(CI_OUT) && mkdir -p $(CI_OUT) && date +%s > $(CI_OUT)/started
 	$(PY) -m awda.cli train --preset quick --synthetic --data $(CI_OUT)/synth --run-dir $(CI_OUT)/run --export-to $(CI_OUT)/quick.onnx
 	$(PY) -m awda.cli data metaworld --split eval --preset quick --per-task 2 --tasks button-press-v3 --workers 1 --out $(CI_OUT)/data
 	$(PY) -m awda.cli eval --model $(CI_OUT)/quick.onnx --tasks button-press --episodes 2 --data $(CI_OUT)/data --out $(CI_OUT)/eval
-	test "$$(wc -l < $(CI_OUT)/eval/episodes.jsonl)" -eq 2
+	$(CHECK) $(CI_OUT)/eval --episodes 2 --workspace profiles/metaworld-sawyer.toml
+	$(PY) -m awda.cli eval --oracle --tasks pick-place-wall --episodes 1 --no-pictures --out $(CI_OUT)/oracle
+	$(CHECK) $(CI_OUT)/oracle --episodes 1 --success --primitives Move,Grasp,Carry
+	$(AWDA_RUN_BIN) replay models/golden/metaworld-cpu/episode.awdarec --model models/metaworld-cpu.onnx
+	$(AWDA_RUN_BIN) replay models/golden/metaworld-cpu/oracle.awdarec
+	@echo "test-e2e: passed in $$(( $$(date +%s) - $$(cat $(CI_OUT)/started) )) s"
 
 demo: setup
 	$(CARGO) build --release -p awda-run

@@ -71,7 +71,7 @@ def _bad(change) -> dict:  # noqa: ANN001
         (_bad(lambda r: r["trace"].pop()), {"primitives": ["Grasp", "Release"]}, "lack"),
         (_bad(lambda r: r["plan"][1]["position"].__setitem__(2, -0.05)), {}, "outside"),
         (_bad(lambda r: r["plan"][2]["position"].__setitem__(0, 0.6)), {}, "outside"),
-        (_bad(lambda r: r["plan"][0].update(clamped=True)), {}, "clamped"),
+        (_bad(lambda r: r["plan"][0].update(clamped=True)), {"unclamped": True}, "clamped"),
         (_bad(lambda r: r.update(plan=[])), {}, "no plan"),
     ],
 )
@@ -80,9 +80,10 @@ def test_a_bad_row_is_named(row, kw, says) -> None:
     assert len(problems) == 1 and says in problems[0], problems
 
 
-def test_a_failed_task_is_no_fault_without_success() -> None:
+def test_what_is_no_failure_unless_asked() -> None:
     row = _bad(lambda r: r.update(failure="target_not_reached", success=False))
-    assert _check([row]) == []
+    assert _check([row]) == []  # a failed task, without --success
+    assert _check([_bad(lambda r: r["plan"][0].update(clamped=True))]) == []  # clamped inside
 
 
 def test_the_episode_count() -> None:

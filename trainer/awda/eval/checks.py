@@ -1,13 +1,16 @@
 """Outcome checks on an evaluation's results, for CI's end-to-end steps:
 
     python -m awda.eval.checks OUT --episodes 2 [--success] [--primitives Grasp,Release]
-        [--workspace profiles/metaworld-sawyer.toml]
+        [--workspace profiles/metaworld-sawyer.toml [--unclamped]]
 
 `OUT/episodes.jsonl` must hold exactly `--episodes` rows, none ending in a fault; with
 `--success` every episode succeeded; with `--primitives` every episode's executed
-primitives include those in that order; with `--workspace` every episode's plan has
-waypoints, all inside the profile's workspace and none clamped into it. Exit status 0
-when every check holds, 1 (naming each failure) when one does not.
+primitives include those in that order; with `--workspace` every episode's plan (as the
+runtime executes it) has waypoints, all inside the profile's workspace, and with
+`--unclamped` none of them had to be clamped into it (a quick CI model's predictions
+are often outside it: the runtime clamps them, and that is what is checked without
+`--unclamped`). Exit status 0 when every check holds, 1 (naming each failure) when one
+does not.
 """
 
 from __future__ import annotations
@@ -47,6 +50,7 @@ def check_rows(
     success: bool = False,
     primitives: list[str] | None = None,
     workspace: tuple[list[float], list[float]] | None = None,
+    unclamped: bool = False,
 ) -> list[str]:
     """Every failed check as a sentence (empty: all hold)."""
     problems = []
@@ -63,11 +67,14 @@ def check_rows(
             seq = " -> ".join(primitive_sequence(r))
             problems.append(f"{where}: primitives {seq or 'none'} lack {' -> '.join(primitives)}")
         if workspace is not None:
-            problems += [f"{where}: {p}" for p in _plan_problems(r.get("plan", []), *workspace)]
+            plan = r.get("plan", [])
+            problems += [f"{where}: {p}" for p in _plan_problems(plan, *workspace, unclamped)]
     return problems
 
 
-def _plan_problems(plan: list[dict[str, Any]], low: list[float], high: list[float]) -> list[str]:
+def _plan_problems(
+    plan: list[dict[str, Any]], low: list[float], high: list[float], unclamped: bool
+) -> list[str]:
     if not plan:
         return ["no plan"]
     out = []
@@ -76,7 +83,7 @@ def _plan_problems(plan: list[dict[str, Any]], low: list[float], high: list[floa
         inside = zip(p, low, high, strict=True)
         if not all(lo - TOLERANCE <= x <= hi + TOLERANCE for x, lo, hi in inside):
             out.append(f"waypoint {i} {p} outside the workspace {low}..{high}")
-        if w.get("clamped"):
+        if unclamped and w.get("clamped"):
             out.append(f"waypoint {i} {p} was clamped into the workspace")
     return out
 
@@ -88,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--success", action="store_true", help="every episode must succeed")
     ap.add_argument("--primitives", default=None, help="comma-separated, in order")
     ap.add_argument("--workspace", default=None, help="robot profile TOML: plans inside it")
+    ap.add_argument("--unclamped", action="store_true", help="no waypoint clamped into it")
     args = ap.parse_args(argv)
     workspace = None
     if args.workspace:
@@ -97,12 +105,16 @@ def main(argv: list[str] | None = None) -> int:
         workspace = (list(ws.low), list(ws.high))
     rows = unique_rows(Path(args.out) / "episodes.jsonl")
     primitives = args.primitives.split(",") if args.primitives else None
-    problems = check_rows(rows, args.episodes, args.success, primitives, workspace)
+    problems = check_rows(rows, args.episodes, args.success, primitives, workspace, args.unclamped)
     for p in problems:
         print(f"check failed: {args.out}: {p}", file=sys.stderr)
     if not problems:
         seqs = sorted({" -> ".join(primitive_sequence(r)) for r in rows})
-        print(f"checks passed: {args.out}: {len(rows)} episodes, no faults; primitives {seqs}")
+        clamped = sum(bool(w.get("clamped")) for r in rows for w in r.get("plan", []))
+        print(
+            f"checks passed: {args.out}: {len(rows)} episodes, no faults; primitives {seqs}; "
+            f"{clamped} waypoints clamped into the workspace"
+        )
     return 1 if problems else 0
 
 
