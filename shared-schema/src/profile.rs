@@ -89,6 +89,27 @@ pub struct DepthLimits {
     pub min_object_height: f32,
     /// Smallest object, pixels.
     pub min_component_pixels: u16,
+    /// A support surface (a floor or table top other than `table_height`) is a pair of
+    /// adjacent `support_band` height bands above the table holding at least this
+    /// fraction of the image's pixels; objects must then stand `min_object_height`
+    /// above its top. 0 (the default, for profiles older than the field): no estimate.
+    #[serde(default)]
+    pub support_fraction: f32,
+    /// Height band of the support estimate, metres (default 0.01).
+    #[serde(default = "default_support_band")]
+    pub support_band: f32,
+    /// Components covering more than this fraction of the image are a surface, not an
+    /// object (default 1: no cap).
+    #[serde(default = "default_max_component_fraction")]
+    pub max_component_fraction: f32,
+}
+
+fn default_support_band() -> f32 {
+    0.01
+}
+
+fn default_max_component_fraction() -> f32 {
+    1.0
 }
 
 /// Watchdog and episode limits.

@@ -234,9 +234,12 @@ impl Executor {
         };
         // Objects must stand clear of the fingertips: the fingers are in view.
         let ceiling = s.tcp[2] - self.lim.depth.min_object_height;
+        // The grasp's object, not whatever lies under the image centre: in clutter the
+        // centre shifts from one object to the next as the hand moves.
+        let near = self.active.as_ref().and_then(|a| a.expected_object());
         match self
             .localiser
-            .locate(obs, &self.intrinsics, &self.lim.depth, ceiling)
+            .locate_near(obs, &self.intrinsics, &self.lim.depth, ceiling, near)
         {
             Ok(f) => {
                 self.event(ExecutorEvent::Located(f));

@@ -5,6 +5,16 @@
 //! METAWORLD.md measured: pixels are back-projected into the robot frame first and
 //! thresholded on world height, because the camera's tilt makes a depth threshold catch
 //! a strip of floor. Buffers are fixed: images up to [`MAX_PIXELS`].
+//!
+//! Two additions hold it on flat scenes and in clutter. A support surface above the
+//! profile's table (sweep-into's table top stands ~5 cm above z = 0 and fills ~80 % of
+//! the hover image) is estimated from the image itself: the densest pair of
+//! `support_band` height bands, when it holds `support_fraction` of the pixels, is a
+//! surface and objects must stand `min_object_height` above its top (a cap on component
+//! size alone does not work there: the object touches the surface, so the two form one
+//! component and the cap rejects both). And the component chosen is the one nearest a
+//! reference point in the robot frame when the caller has one (the grasp's last fix, or
+//! the plan's grasp point) rather than the one nearest the image centre.
 
 use crate::geometry::pixel_to_robot;
 use awda_schema::image::ImageError;
@@ -16,6 +26,8 @@ use awda_schema::{DepthObservation, Intrinsics, Vec3};
 pub const MAX_PIXELS: usize = MAX_DEPTH_PIXELS;
 // Pixel indices live in u16 on the fill stack.
 const _: () = assert!(MAX_PIXELS <= u16::MAX as usize + 1);
+/// Height bands of the support-surface histogram (`support_band` each, from the floor).
+pub const SUPPORT_BANDS: usize = 64;
 
 const EMPTY: u8 = 0;
 const OBJECT: u8 = 1;
@@ -56,10 +68,13 @@ struct Component {
     top: f32,
 }
 
-/// Connected-component localiser with its buffers (about 48 KiB; allocate it once).
+/// Connected-component localiser with its buffers (about 96 KiB; allocate it once).
 pub struct Localiser {
     mask: [u8; MAX_PIXELS],
     stack: [u16; MAX_PIXELS],
+    /// World height of each candidate pixel (NaN: not a candidate).
+    height: [f32; MAX_PIXELS],
+    bands: [u16; SUPPORT_BANDS],
 }
 
 impl Default for Localiser {
@@ -67,6 +82,8 @@ impl Default for Localiser {
         Self {
             mask: [EMPTY; MAX_PIXELS],
             stack: [0; MAX_PIXELS],
+            height: [f32::NAN; MAX_PIXELS],
+            bands: [0; SUPPORT_BANDS],
         }
     }
 }
@@ -76,13 +93,27 @@ impl Localiser {
     ///
     /// Object pixels have a reading within `limits.max_range` and a world height above
     /// `limits.table_height + limits.min_object_height` and below `ceiling` (pass the
-    /// fingertip height less a margin: the fingers themselves are in view).
+    /// fingertip height less a margin: the fingers themselves are in view), and above a
+    /// support surface found in the image (see the module documentation).
     pub fn locate(
         &mut self,
         obs: &DepthObservation,
         k: &Intrinsics,
         limits: &DepthLimits,
         ceiling: f32,
+    ) -> Result<ObjectFix, LocaliseError> {
+        self.locate_near(obs, k, limits, ceiling, None)
+    }
+
+    /// As [`Localiser::locate`], but with `near` (robot frame) the object nearest that
+    /// point in x, y wins instead of the one nearest the image centre.
+    pub fn locate_near(
+        &mut self,
+        obs: &DepthObservation,
+        k: &Intrinsics,
+        limits: &DepthLimits,
+        ceiling: f32,
+        near: Option<Vec3>,
     ) -> Result<ObjectFix, LocaliseError> {
         let depth = &obs.depth;
         depth.validate().map_err(LocaliseError::BadImage)?;
@@ -93,25 +124,47 @@ impl Localiser {
             return Err(LocaliseError::BadCamera);
         }
         let (w, h) = (depth.width as usize, depth.height as usize);
-        let floor = limits.table_height + limits.min_object_height;
-        let height_at = |i: usize| -> Option<Vec3> {
+        let table_floor = limits.table_height + limits.min_object_height;
+        let point_at = |i: usize| -> Option<Vec3> {
             let (col, row) = (i % w, i / w);
             let d = depth.metres(col, row)?;
             if d > limits.max_range {
                 return None;
             }
             let p = pixel_to_robot(k, &obs.pose, col, row, d);
-            (p[2] > floor && p[2] < ceiling).then_some(p)
+            (p[2] > table_floor && p[2] < ceiling).then_some(p)
         };
+        // Pass 1: heights of the candidates, and their histogram for the support.
+        self.bands = [0; SUPPORT_BANDS];
+        let band = limits.support_band;
+        let estimate = limits.support_fraction > 0.0 && band > 0.0 && band.is_finite();
         for i in 0..w * h {
-            self.mask[i] = if height_at(i).is_some() {
-                OBJECT
-            } else {
-                EMPTY
+            self.height[i] = match point_at(i) {
+                Some(p) => {
+                    if estimate {
+                        let b = (p[2] - table_floor) / band;
+                        if b < SUPPORT_BANDS as f32 {
+                            // b >= 0: the point is above the floor
+                            self.bands[b as usize] = self.bands[b as usize].saturating_add(1);
+                        }
+                    }
+                    p[2]
+                }
+                None => f32::NAN,
             };
         }
+        let support = estimate.then(|| self.support(limits, w * h)).flatten();
+        let floor = support.map_or(table_floor, |top| {
+            table_floor.max(top + limits.min_object_height)
+        });
+        // Pass 2: the object mask.
+        for i in 0..w * h {
+            self.mask[i] = if self.height[i] > floor { OBJECT } else { EMPTY };
+        }
+        let height_at = |i: usize| point_at(i).filter(|p| p[2] > floor);
 
         let (centre_c, centre_r) = (w as f32 / 2.0, h as f32 / 2.0);
+        let max_pixels = limits.max_component_fraction * (w * h) as f32;
         let mut best: Option<(f32, Component)> = None;
         let mut components = 0u16;
         for seed in 0..w * h {
@@ -119,13 +172,18 @@ impl Localiser {
                 continue;
             }
             let c = self.fill(seed, w, h, &height_at);
-            if c.pixels < limits.min_component_pixels as u32 {
+            if c.pixels < limits.min_component_pixels as u32 || c.pixels as f32 > max_pixels {
                 continue;
             }
             components = components.saturating_add(1);
             let n = c.pixels as f32;
-            let (dc, dr) = (c.sum_col / n - centre_c, c.sum_row / n - centre_r);
-            let dist = dc * dc + dr * dr;
+            let (d0, d1) = match near {
+                Some(p) if p[0].is_finite() && p[1].is_finite() => {
+                    (c.sum_x / n - p[0], c.sum_y / n - p[1])
+                }
+                _ => (c.sum_col / n - centre_c, c.sum_row / n - centre_r),
+            };
+            let dist = d0 * d0 + d1 * d1;
             if best.is_none_or(|(d, _)| dist < d) {
                 best = Some((dist, c));
             }
@@ -137,6 +195,25 @@ impl Localiser {
             pixels: c.pixels,
             components,
         })
+    }
+
+    /// Top of the support surface from the band histogram: the densest pair of adjacent
+    /// bands, when it holds `support_fraction` of the `pixels`.
+    fn support(&self, limits: &DepthLimits, pixels: usize) -> Option<f32> {
+        let mut best = (0u32, 0usize);
+        for b in 0..SUPPORT_BANDS - 1 {
+            let n = self.bands[b] as u32 + self.bands[b + 1] as u32;
+            if n > best.0 {
+                best = (n, b);
+            }
+        }
+        let (n, b) = best;
+        if n == 0 || (n as f32) < limits.support_fraction * pixels as f32 {
+            return None;
+        }
+        // the pair's top: the upper band if it holds points, else the lower one
+        let top_band = if self.bands[b + 1] > 0 { b + 2 } else { b + 1 };
+        Some(limits.table_height + limits.min_object_height + top_band as f32 * limits.support_band)
     }
 
     /// 4-connected flood fill from `seed`, marking pixels visited.

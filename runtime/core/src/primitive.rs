@@ -131,6 +131,15 @@ impl Active {
         matches!(self, Active::Grasp(g) if g.wants_depth())
     }
 
+    /// Where a grasp expects its object, robot frame: its latest fix, else the plan's
+    /// grasp point. `None` for the other primitives.
+    pub fn expected_object(&self) -> Option<Vec3> {
+        match self {
+            Active::Grasp(g) => Some(g.object.unwrap_or(g.guess)),
+            _ => None,
+        }
+    }
+
     /// Counts a held step against the primitive's step limit.
     pub fn count_hold(&mut self) {
         if let Active::Grasp(g) = self {

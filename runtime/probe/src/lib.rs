@@ -53,6 +53,9 @@ fn limits() -> Limits {
             table_height: 0.0,
             min_object_height: 0.01,
             min_component_pixels: 4,
+            support_fraction: 0.25,
+            support_band: 0.01,
+            max_component_fraction: 1.0,
         },
         safety: SafetyLimits {
             watchdog_ms: 2000,

@@ -1,0 +1,121 @@
+"""Record the eye-in-hand depth image at the moment an oracle grasp starts centring.
+
+Runs oracle episodes in-process (one worker, the real `awda-run`), catches the first depth
+image the runtime asks for in each episode (the grasp's first hover step) and writes it
+as a localiser fixture: `<name>.depth` (u16 millimetres, little-endian, row-major; 0 =
+no reading, also for readings beyond 65.535 m) and `<name>.txt` (camera, tcp, the plan's
+grasp point and the object's true position, robot frame). The Rust tests in
+runtime/core/tests/recorded.rs localise the object in them.
+
+    MUJOCO_GL=egl PYTHONPATH=trainer .venv/bin/python bench/record_depth.py \
+        --task sweep-into --seed 0 --episode 0 --out runtime/core/tests/fixtures
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _object_position(scene) -> np.ndarray:  # noqa: ANN001 - a Scene or PickPlaceScene
+    if hasattr(scene, "observation"):  # robosuite: [tcp, gripper, target object]
+        return np.asarray(scene.observation()[4:7], np.float64)
+    return np.asarray(scene.env.unwrapped._get_pos_objects()[:3], np.float64)
+
+
+def record(task: str, seed: int, episode: int, profile: str, runtime: str | None, out: Path, name: str):
+    from awda.eval import bridge
+    from awda.eval.link import find_runtime
+    from awda.eval.episodes import EpisodeSpec, resolve_tasks, variation_seed
+    from awda.eval.runner import EpisodeRunner, RunSettings
+
+    (task,) = resolve_tasks(task)
+    variation = variation_seed(seed, episode)  # as `awda eval --seed SEED` numbers them
+
+    captured: dict = {}
+    original = bridge.wire.depth
+    runner_ref: list = []
+
+    def capture(view):  # noqa: ANN001, ANN202
+        if "depth" not in captured:
+            scene = runner_ref[0].scene
+            captured.update(
+                depth=np.array(view.depth, np.float32),
+                position=np.asarray(view.position, np.float64),
+                rotation=np.asarray(view.rotation, np.float64),
+                k=view.intrinsics,
+                tcp=np.asarray(scene.tcp(), np.float64),
+                object=_object_position(scene),
+            )
+        return original(view)
+
+    bridge.wire.depth = capture
+    with tempfile.TemporaryDirectory() as tmp:
+        s = RunSettings(
+            runtime=str(find_runtime(runtime)),
+            profile=profile,
+            model=None,
+            model_id="oracle",
+            mode="oracle",
+            image_size=112,
+            out=tmp,
+            pictures=False,
+        )
+        runner = EpisodeRunner(s)
+        runner_ref.append(runner)
+        try:
+            row = runner.run(EpisodeSpec(task, 0, variation, demo_path=None, demo_seed=None))
+        finally:
+            runner.close()
+            bridge.wire.depth = original
+    if "depth" not in captured:
+        raise SystemExit(f"{task} variation {variation}: the runtime never asked for depth")
+    # the grasp waypoint: the first one whose attribute (object in gripper) is on
+    guess = next(w["position"] for w in row["plan"] if w["attributes"] & 1)
+    mm = np.round(captured["depth"] * 1000.0)
+    mm = np.where((mm > 0) & (mm <= 65535), mm, 0).astype("<u2")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.depth").write_bytes(mm.tobytes())
+    k = captured["k"]
+    h, w = mm.shape
+    vec = lambda v: " ".join(f"{float(x):.6f}" for x in np.ravel(v))  # noqa: E731
+    fx, fy, cx, cy = (float(x) for x in k)
+    text = [
+        f"# {task} variation {variation} (seed {seed}, episode {episode}), oracle episode: success {row['success']}, "
+        f"steps {row['steps']}, failure {row['failure']}",
+        "# recorded by bench/record_depth.py at the grasp's first hover step",
+        f"width {w}",
+        f"height {h}",
+        f"intrinsics {fx:.6f} {fy:.6f} {cx:.6f} {cy:.6f}",
+        f"camera_position {vec(captured['position'])}",
+        f"camera_rotation {vec(captured['rotation'])}",
+        f"tcp {vec(captured['tcp'])}",
+        f"guess {vec(guess)}",
+        f"object {vec(captured['object'])}",
+    ]
+    (out / f"{name}.txt").write_text("\n".join(text) + "\n")
+    print(f"{name}: object {captured['object'].round(4)}, guess {np.round(guess, 4)}, "
+          f"tcp {captured['tcp'].round(4)}, success {row['success']} ({row['failure']})")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--task", required=True)
+    ap.add_argument("--seed", type=int, default=0, help="as awda eval --seed")
+    ap.add_argument("--episode", type=int, default=0, help="episode index under that seed")
+    ap.add_argument("--profile", default=str(REPO / "profiles" / "metaworld-sawyer.toml"))
+    ap.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
+    ap.add_argument("--out", default=str(REPO / "runtime" / "core" / "tests" / "fixtures"))
+    ap.add_argument("--name", default=None, help="fixture name (default: TASK-vVARIATION)")
+    a = ap.parse_args()
+    name = a.name or f"{a.task}-s{a.seed}e{a.episode}"
+    record(a.task, a.seed, a.episode, a.profile, a.runtime, Path(a.out), name)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+//! Grasp localisation on eye-in-hand depth images recorded in simulation at the moment
+//! an oracle grasp started centring (`bench/record_depth.py` wrote them, with the
+//! object's true position beside each image).
+
+mod common;
+
+use awda_core::{LocaliseError, Localiser, ObjectFix};
+use awda_schema::profile::DepthLimits;
+use awda_schema::{DepthObservation, DepthUnit, DepthView, Intrinsics, Pose, Vec3};
+use common::profile;
+
+/// One recorded image and what was true when it was taken.
+struct Fixture {
+    k: Intrinsics,
+    pose: Pose,
+    tcp: Vec3,
+    guess: Vec3,
+    object: Vec3,
+    depth: Vec<u8>,
+}
+
+fn load(name: &str) -> Fixture {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+    let text = std::fs::read_to_string(dir.join(format!("{name}.txt"))).unwrap();
+    let field = |key: &str| -> Vec<f32> {
+        let line = text
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(key))
+            .unwrap_or_else(|| panic!("{name}.txt has no {key}"));
+        line.split_whitespace().skip(1).map(|v| v.parse().unwrap()).collect()
+    };
+    let v3 = |key: &str| -> Vec3 { field(key).try_into().unwrap() };
+    let i = field("intrinsics");
+    let r = field("camera_rotation");
+    Fixture {
+        k: Intrinsics {
+            width: field("width")[0] as u16,
+            height: field("height")[0] as u16,
+            fx: i[0],
+            fy: i[1],
+            cx: i[2],
+            cy: i[3],
+        },
+        pose: Pose {
+            position: v3("camera_position"),
+            rotation: [[r[0], r[1], r[2]], [r[3], r[4], r[5]], [r[6], r[7], r[8]]],
+        },
+        tcp: v3("tcp"),
+        guess: v3("guess"),
+        object: v3("object"),
+        depth: std::fs::read(dir.join(format!("{name}.depth"))).unwrap(),
+    }
+}
+
+impl Fixture {
+    fn observation(&self) -> DepthObservation<'_> {
+        DepthObservation {
+            depth: DepthView {
+                width: self.k.width,
+                height: self.k.height,
+                unit: DepthUnit::Millimetres,
+                data: &self.depth,
+            },
+            pose: self.pose,
+        }
+    }
+
+    /// Localises as the executor does (ceiling: the fingertips less the minimum height).
+    fn locate(&self, limits: &DepthLimits, near: Option<Vec3>) -> Result<ObjectFix, LocaliseError> {
+        let ceiling = self.tcp[2] - limits.min_object_height;
+        Localiser::default().locate_near(&self.observation(), &self.k, limits, ceiling, near)
+    }
+
+    fn xy_error(&self, f: &ObjectFix) -> f32 {
+        let (dx, dy) = (f.position[0] - self.object[0], f.position[1] - self.object[1]);
+        (dx * dx + dy * dy).sqrt()
+    }
+}
+
+#[test]
+fn sweep_into_puck_is_found_on_the_raised_table() {
+    let fx = load("sweep-into-s0e0");
+    let limits = profile().depth;
+    for near in [Some(fx.guess), None] {
+        let f = fx.locate(&limits, near).unwrap();
+        assert!(fx.xy_error(&f) < 0.02, "{f:?} vs object {:?}", fx.object);
+        // the puck's top: above its centre, at most its height above it
+        assert!(f.position[2] > fx.object[2] && f.position[2] < fx.object[2] + 0.04, "{f:?}");
+        assert!(f.pixels < 1000, "{f:?}");
+    }
+}
+
+#[test]
+fn sweep_into_without_the_support_estimate_takes_the_table() {
+    // What the runtime did before: the table top and the puck on it are one component
+    // of most of the image, and its centre is nowhere near the puck's.
+    let fx = load("sweep-into-s0e0");
+    let limits = DepthLimits {
+        support_fraction: 0.0,
+        ..profile().depth
+    };
+    let f = fx.locate(&limits, None).unwrap();
+    assert!(f.pixels > 5000, "{f:?}");
+    // A cap on component size alone rejects that component, puck and all.
+    let capped = DepthLimits {
+        max_component_fraction: 0.25,
+        ..limits
+    };
+    match fx.locate(&capped, Some(fx.guess)) {
+        Err(LocaliseError::NoObject) => {}
+        Ok(f) => assert!(fx.xy_error(&f) > 0.02, "the cap alone found the puck: {f:?}"),
+        Err(e) => panic!("{e:?}"),
+    }
+}
