@@ -182,3 +182,28 @@ fn stored_manifest_and_profile_parse_to_the_examples() {
     let text = std::fs::read_to_string(dir().join("robot_profile.toml")).unwrap();
     assert_eq!(toml::from_str::<RobotProfile>(&text).unwrap(), profile());
 }
+
+#[test]
+fn profiles_older_than_the_support_fields_load_with_the_defaults() {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../profiles/metaworld-sawyer.toml"),
+    )
+    .unwrap();
+    let old: String = text
+        .lines()
+        .filter(|l| {
+            !["support_fraction", "support_band", "max_component_fraction"]
+                .iter()
+                .any(|k| l.starts_with(k))
+        })
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let p: RobotProfile = toml::from_str(&old).expect("an old profile still parses");
+    assert_eq!(p.depth.support_fraction, 0.0);
+    assert_eq!(p.depth.support_band, 0.01);
+    assert_eq!(p.depth.max_component_fraction, 1.0);
+    assert_eq!(
+        p.depth.min_component_pixels,
+        profile().depth.min_component_pixels
+    );
+}

@@ -72,3 +72,13 @@ def test_profile_reads_and_writes_like_rust(tmp_path):
     assert tomllib.loads(profile_to_toml(shipped)) == golden
     write_profile(tmp_path / "p.toml", shipped)
     assert read_profile(tmp_path / "p.toml") == shipped
+
+
+def test_profile_older_than_the_support_fields_loads_with_defaults(tmp_path):
+    text = (GOLDEN.parents[2] / "profiles" / "metaworld-sawyer.toml").read_text()
+    keep = ("support_fraction", "support_band", "max_component_fraction")
+    old = "\n".join(line for line in text.splitlines() if not line.startswith(keep))
+    (tmp_path / "old.toml").write_text(old + "\n")
+    depth = read_profile(tmp_path / "old.toml").depth
+    assert (depth.support_fraction, depth.max_component_fraction) == (0.0, 1.0)
+    assert depth.support_band == pytest.approx(0.01)

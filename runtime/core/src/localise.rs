@@ -68,12 +68,10 @@ struct Component {
     top: f32,
 }
 
-/// Connected-component localiser with its buffers (about 96 KiB; allocate it once).
+/// Connected-component localiser with its buffers (about 48 KiB; allocate it once).
 pub struct Localiser {
     mask: [u8; MAX_PIXELS],
     stack: [u16; MAX_PIXELS],
-    /// World height of each candidate pixel (NaN: not a candidate).
-    height: [f32; MAX_PIXELS],
     bands: [u16; SUPPORT_BANDS],
 }
 
@@ -82,7 +80,6 @@ impl Default for Localiser {
         Self {
             mask: [EMPTY; MAX_PIXELS],
             stack: [0; MAX_PIXELS],
-            height: [f32::NAN; MAX_PIXELS],
             bands: [0; SUPPORT_BANDS],
         }
     }
@@ -134,12 +131,12 @@ impl Localiser {
             let p = pixel_to_robot(k, &obs.pose, col, row, d);
             (p[2] > table_floor && p[2] < ceiling).then_some(p)
         };
-        // Pass 1: heights of the candidates, and their histogram for the support.
+        // Pass 1: the candidates, and their height histogram for the support.
         self.bands = [0; SUPPORT_BANDS];
         let band = limits.support_band;
         let estimate = limits.support_fraction > 0.0 && band > 0.0 && band.is_finite();
         for i in 0..w * h {
-            self.height[i] = match point_at(i) {
+            self.mask[i] = match point_at(i) {
                 Some(p) => {
                     if estimate {
                         let b = (p[2] - table_floor) / band;
@@ -148,20 +145,25 @@ impl Localiser {
                             self.bands[b as usize] = self.bands[b as usize].saturating_add(1);
                         }
                     }
-                    p[2]
+                    OBJECT
                 }
-                None => f32::NAN,
+                None => EMPTY,
             };
         }
         let support = estimate.then(|| self.support(limits, w * h)).flatten();
         let floor = support.map_or(table_floor, |top| {
             table_floor.max(top + limits.min_object_height)
         });
-        // Pass 2: the object mask.
-        for i in 0..w * h {
-            self.mask[i] = if self.height[i] > floor { OBJECT } else { EMPTY };
-        }
         let height_at = |i: usize| point_at(i).filter(|p| p[2] > floor);
+        // Pass 2, only with a support: drop its pixels (recomputed, not stored: fixed
+        // memory stays the mask and the fill stack).
+        if floor > table_floor {
+            for i in 0..w * h {
+                if self.mask[i] == OBJECT && height_at(i).is_none() {
+                    self.mask[i] = EMPTY;
+                }
+            }
+        }
 
         let (centre_c, centre_r) = (w as f32 / 2.0, h as f32 / 2.0);
         let max_pixels = limits.max_component_fraction * (w * h) as f32;

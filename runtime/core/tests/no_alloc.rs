@@ -75,15 +75,16 @@ fn control_steps_allocate_nothing() {
     assert_eq!(cmd.unwrap().primitive, Primitive::Move);
     assert_eq!(n, 0, "move steps allocated");
 
-    // with localisation: the grasp centring on a 112 x 112 depth image
-    let tcp = [0.0, 0.7, 0.17];
+    // with localisation: the grasp centring on a 112 x 112 depth image, the block on a
+    // table 5 cm above the profile's (the support estimate finds and removes it)
+    let tcp = [0.0, 0.7, 0.22];
     let pose = camera_pose(tcp);
     let block = Block {
         centre: [pose.position[0], pose.position[1]],
         half: [0.02, 0.02],
-        top: 0.04,
+        top: 0.09,
     };
-    let data = render(&k, &pose, &[block], Some(0.0));
+    let data = render(&k, &pose, &[block], Some(0.05));
     exec.start_episode(2, k);
     let mut grasp = Plan::default();
     grasp
@@ -108,7 +109,7 @@ fn control_steps_allocate_nothing() {
             located += exec
                 .events()
                 .iter()
-                .filter(|e| matches!(e, awda_core::ExecutorEvent::Located(_)))
+                .filter(|e| matches!(e, awda_core::ExecutorEvent::Located(f) if f.pixels < 2000))
                 .count();
         }
     });

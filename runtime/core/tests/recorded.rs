@@ -27,7 +27,10 @@ fn load(name: &str) -> Fixture {
             .lines()
             .find(|l| l.split_whitespace().next() == Some(key))
             .unwrap_or_else(|| panic!("{name}.txt has no {key}"));
-        line.split_whitespace().skip(1).map(|v| v.parse().unwrap()).collect()
+        line.split_whitespace()
+            .skip(1)
+            .map(|v| v.parse().unwrap())
+            .collect()
     };
     let v3 = |key: &str| -> Vec3 { field(key).try_into().unwrap() };
     let i = field("intrinsics");
@@ -72,7 +75,10 @@ impl Fixture {
     }
 
     fn xy_error(&self, f: &ObjectFix) -> f32 {
-        let (dx, dy) = (f.position[0] - self.object[0], f.position[1] - self.object[1]);
+        let (dx, dy) = (
+            f.position[0] - self.object[0],
+            f.position[1] - self.object[1],
+        );
         (dx * dx + dy * dy).sqrt()
     }
 }
@@ -85,7 +91,10 @@ fn sweep_into_puck_is_found_on_the_raised_table() {
         let f = fx.locate(&limits, near).unwrap();
         assert!(fx.xy_error(&f) < 0.02, "{f:?} vs object {:?}", fx.object);
         // the puck's top: above its centre, at most its height above it
-        assert!(f.position[2] > fx.object[2] && f.position[2] < fx.object[2] + 0.04, "{f:?}");
+        assert!(
+            f.position[2] > fx.object[2] && f.position[2] < fx.object[2] + 0.04,
+            "{f:?}"
+        );
         assert!(f.pixels < 1000, "{f:?}");
     }
 }
@@ -108,7 +117,10 @@ fn sweep_into_without_the_support_estimate_takes_the_table() {
     };
     match fx.locate(&capped, Some(fx.guess)) {
         Err(LocaliseError::NoObject) => {}
-        Ok(f) => assert!(fx.xy_error(&f) > 0.02, "the cap alone found the puck: {f:?}"),
+        Ok(f) => assert!(
+            fx.xy_error(&f) > 0.02,
+            "the cap alone found the puck: {f:?}"
+        ),
         Err(e) => panic!("{e:?}"),
     }
 }

@@ -79,6 +79,10 @@ class DepthLimits:
     table_height: Annotated[float, F32]
     min_object_height: Annotated[float, F32]
     min_component_pixels: Annotated[int, U16]
+    # `#[serde(default)]` in Rust: profiles older than these fields still load
+    support_fraction: Annotated[float, F32] = 0.0
+    support_band: Annotated[float, F32] = F32.round(0.01)
+    max_component_fraction: Annotated[float, F32] = 1.0
 
 
 @dataclass(frozen=True)

@@ -297,9 +297,18 @@ class Struct(Wire):
         names = [name for name, _ in self.fields]
         if unknown := set(obj) - set(names):
             raise ValueError(f"{self.cls.__name__}: unknown keys {sorted(unknown)}")
-        if missing := [n for n in names if n not in obj]:
+        # a field with a default may be absent, as a `#[serde(default)]` one in Rust
+        defaults = {
+            f.name
+            for f in dataclasses.fields(self.cls)
+            if f.default is not dataclasses.MISSING
+            or f.default_factory is not dataclasses.MISSING
+        }
+        if missing := [n for n in names if n not in obj and n not in defaults]:
             raise ValueError(f"{self.cls.__name__}: missing keys {missing}")
-        return self.cls(**{name: wire.from_json(obj[name]) for name, wire in self.fields})
+        return self.cls(
+            **{name: wire.from_json(obj[name]) for name, wire in self.fields if name in obj}
+        )
 
 
 class Newtype(Struct):
