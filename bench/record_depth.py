@@ -22,16 +22,24 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _object_position(scene) -> np.ndarray:  # noqa: ANN001 - a Scene or PickPlaceScene
+def _object_position(scene) -> np.ndarray:
     if hasattr(scene, "observation"):  # robosuite: [tcp, gripper, target object]
         return np.asarray(scene.observation()[4:7], np.float64)
     return np.asarray(scene.env.unwrapped._get_pos_objects()[:3], np.float64)
 
 
-def record(task: str, seed: int, episode: int, profile: str, runtime: str | None, out: Path, name: str):
+def record(
+    task: str,
+    seed: int,
+    episode: int,
+    profile: str,
+    runtime: str | None,
+    out: Path,
+    name: str,
+):
     from awda.eval import bridge
-    from awda.eval.link import find_runtime
     from awda.eval.episodes import EpisodeSpec, resolve_tasks, variation_seed
+    from awda.eval.link import find_runtime
     from awda.eval.runner import EpisodeRunner, RunSettings
 
     (task,) = resolve_tasks(task)
@@ -41,7 +49,7 @@ def record(task: str, seed: int, episode: int, profile: str, runtime: str | None
     original = bridge.wire.depth
     runner_ref: list = []
 
-    def capture(view):  # noqa: ANN001, ANN202
+    def capture(view):
         if "depth" not in captured:
             scene = runner_ref[0].scene
             captured.update(
@@ -69,12 +77,16 @@ def record(task: str, seed: int, episode: int, profile: str, runtime: str | None
         runner = EpisodeRunner(s)
         runner_ref.append(runner)
         try:
-            row = runner.run(EpisodeSpec(task, 0, variation, demo_path=None, demo_seed=None))
+            row = runner.run(
+                EpisodeSpec(task, 0, variation, demo_path=None, demo_seed=None)
+            )
         finally:
             runner.close()
             bridge.wire.depth = original
     if "depth" not in captured:
-        raise SystemExit(f"{task} variation {variation}: the runtime never asked for depth")
+        raise SystemExit(
+            f"{task} variation {variation}: the runtime never asked for depth"
+        )
     # the grasp waypoint: the first one whose attribute (object in gripper) is on
     guess = next(w["position"] for w in row["plan"] if w["attributes"] & 1)
     mm = np.round(captured["depth"] * 1000.0)
@@ -83,11 +95,13 @@ def record(task: str, seed: int, episode: int, profile: str, runtime: str | None
     (out / f"{name}.depth").write_bytes(mm.tobytes())
     k = captured["k"]
     h, w = mm.shape
-    vec = lambda v: " ".join(f"{float(x):.6f}" for x in np.ravel(v))  # noqa: E731
+    vec = lambda v: " ".join(f"{float(x):.6f}" for x in np.ravel(v))
     fx, fy, cx, cy = (float(x) for x in k)
     text = [
-        f"# {task} variation {variation} (seed {seed}, episode {episode}), oracle episode: success {row['success']}, "
-        f"steps {row['steps']}, failure {row['failure']}",
+        (
+            f"# {task} variation {variation} (seed {seed}, episode {episode}), oracle episode: "
+            f"success {row['success']}, steps {row['steps']}, failure {row['failure']}"
+        ),
         "# recorded by bench/record_depth.py at the grasp's first hover step",
         f"width {w}",
         f"height {h}",
@@ -99,19 +113,29 @@ def record(task: str, seed: int, episode: int, profile: str, runtime: str | None
         f"object {vec(captured['object'])}",
     ]
     (out / f"{name}.txt").write_text("\n".join(text) + "\n")
-    print(f"{name}: object {captured['object'].round(4)}, guess {np.round(guess, 4)}, "
-          f"tcp {captured['tcp'].round(4)}, success {row['success']} ({row['failure']})")
+    print(
+        f"{name}: object {captured['object'].round(4)}, guess {np.round(guess, 4)}, "
+        f"tcp {captured['tcp'].round(4)}, success {row['success']} ({row['failure']})"
+    )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--task", required=True)
     ap.add_argument("--seed", type=int, default=0, help="as awda eval --seed")
-    ap.add_argument("--episode", type=int, default=0, help="episode index under that seed")
-    ap.add_argument("--profile", default=str(REPO / "profiles" / "metaworld-sawyer.toml"))
+    ap.add_argument(
+        "--episode", type=int, default=0, help="episode index under that seed"
+    )
+    ap.add_argument(
+        "--profile", default=str(REPO / "profiles" / "metaworld-sawyer.toml")
+    )
     ap.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
-    ap.add_argument("--out", default=str(REPO / "runtime" / "core" / "tests" / "fixtures"))
-    ap.add_argument("--name", default=None, help="fixture name (default: TASK-vVARIATION)")
+    ap.add_argument(
+        "--out", default=str(REPO / "runtime" / "core" / "tests" / "fixtures")
+    )
+    ap.add_argument(
+        "--name", default=None, help="fixture name (default: TASK-sSEEDeEPISODE)"
+    )
     a = ap.parse_args()
     name = a.name or f"{a.task}-s{a.seed}e{a.episode}"
     record(a.task, a.seed, a.episode, a.profile, a.runtime, Path(a.out), name)

@@ -301,8 +301,7 @@ class Struct(Wire):
         defaults = {
             f.name
             for f in dataclasses.fields(self.cls)
-            if f.default is not dataclasses.MISSING
-            or f.default_factory is not dataclasses.MISSING
+            if f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
         }
         if missing := [n for n in names if n not in obj and n not in defaults]:
             raise ValueError(f"{self.cls.__name__}: missing keys {missing}")
