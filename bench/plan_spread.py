@@ -23,7 +23,7 @@ def _spread(points: torch.Tensor) -> float:
 def main() -> None:
     from awda.model.net import WaypointNet
     from awda.model.waypoints import SETS
-    from awda.train.checkpoint import list_checkpoints
+    from awda.train.checkpoint import list_checkpoints, load_checkpoint
     from awda.train.config import load_config
     from awda.train.loss import to_robot_frame
     from awda.train.metrics import predicted_interaction
@@ -39,7 +39,7 @@ def main() -> None:
     cfg = load_config(str(run / "config.yaml")).resolved()
     ckpt = Path(args.checkpoint) if args.checkpoint else list_checkpoints(run / "checkpoints")[-1]
     model = WaypointNet(cfg.model)
-    model.load_state_dict(torch.load(ckpt, map_location="cpu", weights_only=False)["model"])
+    model.load_state_dict(load_checkpoint(ckpt)["model"])
     model.eval()
     store, demos = open_stores(cfg)
     pairs = FixedPairs(store, cfg, args.split, args.pairs, demo_store=demos)

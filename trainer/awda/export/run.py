@@ -6,12 +6,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
 from awda.export.manifest import build_manifest
 from awda.export.onnx_export import export_onnx
 from awda.model.net import WaypointNet
-from awda.train.checkpoint import list_checkpoints
+from awda.train.checkpoint import list_checkpoints, load_checkpoint
 from awda.train.config import load_config
 
 
@@ -38,11 +37,16 @@ def export_run(
 ) -> dict[str, Any]:
     """Export head 0 of the run's newest (or the given) checkpoint; returns the report."""
     run_dir = Path(run_dir)
+    if not (run_dir / "config.yaml").is_file():
+        raise FileNotFoundError(
+            f"no training run at {run_dir} (no config.yaml): train one with "
+            f"`awda train --preset cpu --run-dir {run_dir}`"
+        )
     cfg = load_config(str(run_dir / "config.yaml")).resolved()
     ckpts = [Path(checkpoint)] if checkpoint else list_checkpoints(run_dir / "checkpoints")
     if not ckpts:
-        raise FileNotFoundError(f"{run_dir}: no checkpoint to export")
-    state = torch.load(ckpts[-1], map_location="cpu", weights_only=False)
+        raise FileNotFoundError(f"{run_dir}: no checkpoint to export (train with `awda train`)")
+    state = load_checkpoint(ckpts[-1])
     net = WaypointNet(cfg.model)
     net.load_state_dict(state["model"])
     net.eval()

@@ -34,11 +34,17 @@ def list_checkpoints(folder: Path) -> list[Path]:
     return sorted(folder.glob("step_*.pt")) if folder.is_dir() else []
 
 
+def load_checkpoint(path: str | Path) -> dict[str, Any]:
+    """One checkpoint, tensors and plain values only: `weights_only=True` refuses any
+    pickled code (a checkpoint from elsewhere cannot run anything on load)."""
+    return torch.load(path, map_location="cpu", weights_only=True)
+
+
 def load_latest(folder: Path) -> dict[str, Any] | None:
     """The newest checkpoint that loads, or None."""
     for path in reversed(list_checkpoints(folder)):
         try:
-            return torch.load(path, map_location="cpu", weights_only=False)
+            return load_checkpoint(path)
         except Exception as e:  # noqa: BLE001 - a damaged file: fall back to the one before
             print(f"warning: skipping unreadable checkpoint {path}: {e}")
     return None
