@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -66,10 +67,24 @@ def test_results_file_appends_resumes_and_survives_a_torn_line(tmp_path):
     append_row(path, _row("a", "t", 0, True))
     with open(path, "a") as f:
         f.write('{"model": "a", "mo')  # killed mid-write
-    repair_tail(path)
+    assert repair_tail(path) == ['{"model": "a", "mo']
     append_row(path, _row("a", "t", 1, False))
     assert [r["episode"] for r in read_rows(path)] == [0, 1]
     assert done_keys(path) == {("a", "model", "t", 0), ("a", "model", "t", 1)}
+    # the torn line is gone from the file, not just skipped when read
+    lines = path.read_text().splitlines()
+    assert len(lines) == 2 and all(json.loads(line) for line in lines)
+
+
+def test_a_torn_line_left_inside_the_file_is_dropped_and_its_episode_reruns(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    append_row(path, _row("a", "t", 0, True))
+    with open(path, "a") as f:
+        f.write('{"model": "a", "mode": "model", "task": "t", "epi\n')  # an old repair
+    append_row(path, _row("a", "t", 2, True))
+    assert len(repair_tail(path)) == 1
+    assert [json.loads(line)["episode"] for line in path.read_text().splitlines()] == [0, 2]
+    assert repair_tail(path) == []  # nothing left to repair
 
 
 def _ref(grasps: bool) -> Reference:

@@ -52,10 +52,24 @@ def done_keys(path: Path) -> set[tuple[str, str, str, int]]:
     return {episode_key(r) for r in read_rows(path)}
 
 
-def repair_tail(path: Path) -> None:
-    """End a file torn mid-line with a newline, so the next append starts a fresh line."""
-    if path.exists() and path.stat().st_size:
-        with open(path, "rb+") as f:
-            f.seek(-1, os.SEEK_END)
-            if f.read(1) != b"\n":
-                f.write(b"\n")
+def repair_tail(path: Path) -> list[str]:
+    """Drop what a kill left unparsable: a torn last line (and any torn line an older
+    version ended with a newline), so those episodes run again and the next append
+    starts on a fresh line. Rewritten atomically; returns the dropped lines."""
+    if not path.exists() or not path.stat().st_size:
+        return []
+    data = path.read_bytes()
+    keep, dropped = [], []
+    for line in data.splitlines(keepends=True):
+        try:
+            if not line.endswith(b"\n"):
+                raise ValueError("torn")
+            json.loads(line)
+            keep.append(line)
+        except ValueError:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+            dropped.append(line.decode(errors="replace").rstrip("\n"))
+    if dropped:
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_bytes(b"".join(keep))
+        os.replace(tmp, path)
+    return dropped

@@ -103,7 +103,7 @@ def train(cfg: Config, run_dir: str | Path) -> dict[str, Any]:
     if dist.main:
         run_dir.mkdir(parents=True, exist_ok=True)
         save_config(cfg, run_dir / "config.yaml")
-        logger = RunLogger(run_dir)
+        logger = RunLogger(run_dir, resume_step=step)
         print(
             f"run {run_dir}: {count_parameters(model) / 1e6:.2f} M params, "
             f"{data.summary()['tasks']} tasks, resuming at step {step}"
