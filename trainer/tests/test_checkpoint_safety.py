@@ -9,7 +9,7 @@ from pathlib import Path
 
 import torch
 
-from awda.train.checkpoint import load_checkpoint, load_latest, save_checkpoint
+from awda.train.checkpoint import load_latest, save_checkpoint
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -33,6 +33,8 @@ def test_a_checkpoint_with_pickled_code_is_refused_not_run(tmp_path: Path) -> No
 
 
 def test_the_training_loops_checkpoint_contents_load(tmp_path: Path) -> None:
+    from awda.train.checkpoint import load_checkpoint
+
     net = torch.nn.Linear(3, 2)
     opt = torch.optim.AdamW(net.parameters(), lr=1e-3)
     net(torch.rand(4, 3)).sum().backward()
