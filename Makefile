@@ -14,7 +14,7 @@ export MUJOCO_GL := egl
 export PYOPENGL_PLATFORM := egl
 CARGO := cargo
 
-.PHONY: help setup apt test test-rust test-python test-e2e lint demo train eval bench train-pick-place eval-pick-place
+.PHONY: help setup apt test test-rust test-python test-e2e lint demo train eval bench fuzz train-pick-place eval-pick-place
 
 help:
 	@echo "make demo   the shipped model does a held-out task through awda-run"
@@ -22,6 +22,7 @@ help:
 	@echo "make train  data (if missing), then the cpu preset, then ONNX export"
 	@echo "make eval   held-out evaluation of a model (MODEL=...)"
 	@echo "make bench  the benchmarks of docs/BENCHMARKS.md"
+	@echo "make fuzz   the frame decoder (cargo-fuzz) and the session fuzzer (not in make test)"
 	@echo "make train-pick-place / eval-pick-place  the robosuite family (Sawyer demos, Panda)"
 
 setup: apt $(STAMP)
@@ -106,3 +107,16 @@ bench: setup
 	$(PY) runtime/cli/bench/make_bench_model.py
 	$(or $(CARGO_TARGET_DIR),target)/release/awda-run bench --model out/bench/cpu-random.onnx --threads 1 --python $(PY)
 	$(PY) -m awda.eval.bench --episodes 5
+
+# Fuzzing, not part of `make test`: the frame decoder under cargo-fuzz (libFuzzer, ASan)
+# for FUZZ_SECONDS, then the session fuzzer: FUZZ_MESSAGES random valid messages through
+# a real awda-run. cargo-fuzz comes from `cargo install cargo-fuzz`; RUSTC_BOOTSTRAP=1
+# lets the stable toolchain take its nightly-only flags.
+FUZZ_SECONDS ?= 300
+FUZZ_MESSAGES ?= 100000
+fuzz:
+	@$(CARGO) fuzz --version >/dev/null 2>&1 || { echo "cargo-fuzz missing: cargo install cargo-fuzz"; exit 1; }
+	cd fuzz && RUSTC_BOOTSTRAP=1 $(CARGO) fuzz run frame_decoder -- \
+	  -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1
+	AWDA_SESSION_FUZZ_MESSAGES=$(FUZZ_MESSAGES) $(CARGO) test --release -p awda-run \
+	  --test session_fuzz -- --nocapture

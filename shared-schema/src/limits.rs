@@ -18,6 +18,8 @@ pub const MAX_DEPTH_BYTES: usize = MAX_DEPTH_PIXELS * 4;
 pub const MAX_NAME_LEN: usize = 32;
 /// Longest model id or hash.
 pub const MAX_ID_LEN: usize = 64;
+/// Longest shared token in [`crate::message::HelloToken`].
+pub const MAX_TOKEN_LEN: usize = 64;
 /// Longest error text.
 pub const MAX_TEXT_LEN: usize = 128;
 /// Room for a message's fields around its largest image.

@@ -5,14 +5,14 @@
 
 use crate::geometry::{CameraMatrix, Intrinsics, Vec3};
 use crate::image::{DepthObservation, RgbView};
-use crate::limits::{MAX_ID_LEN, MAX_NAME_LEN, MAX_TEXT_LEN};
+use crate::limits::{MAX_ID_LEN, MAX_NAME_LEN, MAX_TEXT_LEN, MAX_TOKEN_LEN};
 use crate::robot::{Action, Primitive, Status};
 use crate::waypoint::Plan;
 use heapless::String;
 use serde::{Deserialize, Serialize};
 
 /// Number of message kinds; a tag at or above this is an unknown message.
-pub const MESSAGE_KINDS: u32 = 12;
+pub const MESSAGE_KINDS: u32 = 13;
 
 /// Every message of the protocol.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
@@ -44,6 +44,10 @@ pub enum Message<'a> {
     EpisodeSummary(EpisodeSummary),
     /// Either way: something went wrong.
     Error(ErrorMessage),
+    /// Robot → runtime: opens the session like [`Message::Hello`], with the shared
+    /// token a runtime started with a token requires (links that leave loopback
+    /// through a tunnel).
+    HelloToken(HelloToken),
 }
 
 /// Opens a session.
@@ -53,6 +57,17 @@ pub struct Hello {
     pub protocol: u8,
     /// Robot name, matching its profile.
     pub robot: String<MAX_NAME_LEN>,
+}
+
+/// Opens a session with a shared token.
+#[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
+pub struct HelloToken {
+    /// The sender's [`crate::PROTOCOL_VERSION`].
+    pub protocol: u8,
+    /// Robot name, matching its profile.
+    pub robot: String<MAX_NAME_LEN>,
+    /// The shared token.
+    pub token: String<MAX_TOKEN_LEN>,
 }
 
 /// Accepts a session.
@@ -184,6 +199,8 @@ pub enum ErrorCode {
     Timeout,
     /// Anything else.
     Internal,
+    /// The `Hello` lacked the shared token the runtime requires, or had a wrong one.
+    Unauthorized,
 }
 
 /// An error, either way.

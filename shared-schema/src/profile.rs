@@ -100,6 +100,37 @@ pub struct SafetyLimits {
     pub max_episode_steps: u32,
 }
 
+/// Timeouts and keep-alive of a TCP robot link (all optional in a profile file: an
+/// older profile without a `[link]` section gets [`LinkLimits::default`]).
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, PartialEq)]
+#[serde(default)]
+pub struct LinkLimits {
+    /// A connection silent this long is stale: a robot connecting meanwhile replaces
+    /// it (a reconnect after a half-open connection is served within this), ms.
+    pub stale_ms: u32,
+    /// A connection silent this long is closed even when no other robot waits, ms
+    /// (0: never; the watchdog still holds a moving robot).
+    pub idle_timeout_ms: u32,
+    /// TCP keep-alive: idle seconds before the first probe (0: keep-alive off).
+    pub keepalive_idle_s: u32,
+    /// TCP keep-alive: seconds between probes.
+    pub keepalive_interval_s: u32,
+    /// TCP keep-alive: unanswered probes before the kernel drops the connection.
+    pub keepalive_probes: u32,
+}
+
+impl Default for LinkLimits {
+    fn default() -> Self {
+        Self {
+            stale_ms: 1000,
+            idle_timeout_ms: 0,
+            keepalive_idle_s: 5,
+            keepalive_interval_s: 1,
+            keepalive_probes: 3,
+        }
+    }
+}
+
 /// A robot, as the runtime sees it.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 pub struct RobotProfile {
@@ -124,4 +155,7 @@ pub struct RobotProfile {
     pub depth: DepthLimits,
     /// Watchdog and limits.
     pub safety: SafetyLimits,
+    /// TCP link timeouts and keep-alive (defaults when the section is absent).
+    #[serde(default)]
+    pub link: LinkLimits,
 }

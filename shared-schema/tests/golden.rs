@@ -50,6 +50,7 @@ fn description() -> Value {
             "max_attributes": MAX_ATTRIBUTES, "max_plan_waypoints": MAX_PLAN_WAYPOINTS,
             "max_rgb_pixels": MAX_RGB_PIXELS, "max_depth_pixels": MAX_DEPTH_PIXELS,
             "max_name_len": MAX_NAME_LEN, "max_id_len": MAX_ID_LEN, "max_text_len": MAX_TEXT_LEN,
+            "max_token_len": MAX_TOKEN_LEN,
             "max_message_bytes": MAX_MESSAGE_BYTES, "max_payload_bytes": MAX_PAYLOAD_BYTES,
             "max_frame_bytes": MAX_FRAME_BYTES, "message_kinds": message::MESSAGE_KINDS,
         },

@@ -81,6 +81,14 @@ pub fn golden_messages() -> std::vec::Vec<(&'static str, Message<'static>)> {
             })
         ),
         (
+            "hello_token",
+            Message::HelloToken(HelloToken {
+                protocol: PROTOCOL_VERSION,
+                robot: s("metaworld-sawyer"),
+                token: s("a-shared-token-0123456789abcdef")
+            })
+        ),
+        (
             "hello_ack",
             Message::HelloAck(HelloAck {
                 protocol: PROTOCOL_VERSION,

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 pub const USAGE: &str = "\
 usage:
   awda-run [--model M.onnx] [--profile P.toml] [--link stdio|tcp:127.0.0.1:PORT]
-           [--record FILE] [--threads N] [--max-demo-frames N] [-v | -q]
-      serve a robot; without --model, plans come only by SetPlan (oracle mode)
+           [--record FILE] [--threads N] [--max-demo-frames N] [--token-file F] [-v | -q]
+      serve a robot; without --model, plans come only by SetPlan (oracle mode);
+      with --token-file (or $AWDA_TOKEN) every Hello must be a HelloToken with it
   awda-run replay FILE [--model M.onnx]
       re-run a recording and check every outbound frame bit for bit
   awda-run bench [--model M.onnx] [--profile P.toml] [--threads N] [--steps N]
@@ -40,6 +41,8 @@ pub struct Args {
     pub link: LinkArg,
     /// `--record`.
     pub record: Option<PathBuf>,
+    /// `--token-file`.
+    pub token_file: Option<PathBuf>,
     /// `--threads`.
     pub threads: usize,
     /// `--max-demo-frames`.
@@ -67,6 +70,7 @@ pub fn parse(argv: &[String]) -> Result<Args, String> {
         profile: None,
         link: LinkArg::Stdio,
         record: None,
+        token_file: None,
         threads: 1,
         max_demo_frames: 64,
         level: 2,
@@ -87,6 +91,7 @@ pub fn parse(argv: &[String]) -> Result<Args, String> {
             "--model" => a.model = Some(value("--model")?.into()),
             "--profile" => a.profile = Some(value("--profile")?.into()),
             "--record" => a.record = Some(value("--record")?.into()),
+            "--token-file" => a.token_file = Some(value("--token-file")?.into()),
             "--python" => a.python = Some(value("--python")?.into()),
             "--json" => a.json = Some(value("--json")?.into()),
             "--out" => a.out = Some(value("--out")?.into()),
@@ -96,14 +101,9 @@ pub fn parse(argv: &[String]) -> Result<Args, String> {
                     "stdio" => LinkArg::Stdio,
                     t if t.starts_with("tcp:") => {
                         let addr = &t[4..];
-                        if !(addr.starts_with("127.0.0.1:")
-                            || addr.starts_with("localhost:")
-                            || addr.starts_with("[::1]:"))
-                        {
-                            return Err(format!(
-                                "--link {t}: the runtime listens on loopback only"
-                            ));
-                        }
+                        // the resolved addresses must all be loopback, whatever the spelling
+                        awda_run::tcp::loopback_addrs(addr)
+                            .map_err(|e| format!("--link {t}: {e}"))?;
                         LinkArg::Tcp(addr.to_string())
                     }
                     _ => return Err(format!("--link {v}: expected stdio or tcp:127.0.0.1:PORT")),
@@ -155,6 +155,15 @@ mod tests {
         );
         assert_eq!(args("bench --threads 2").unwrap().threads, 2);
         assert!(args("--link tcp:0.0.0.0:5000").is_err());
+        assert!(args("--link tcp:[::]:5000").is_err());
+        assert_eq!(
+            args("--link tcp:127.0.0.2:5000").unwrap().link,
+            LinkArg::Tcp("127.0.0.2:5000".into())
+        );
+        assert_eq!(
+            args("--token-file t.txt").unwrap().token_file,
+            Some("t.txt".into())
+        );
         assert!(args("--bogus").is_err());
         assert!(args("--threads x").is_err());
     }

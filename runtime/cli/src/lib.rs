@@ -2,6 +2,7 @@
 //! the benchmark. The binary (`main.rs`) only parses arguments and wires them up.
 
 pub mod bench;
+pub mod input;
 pub mod log;
 pub mod profile;
 pub mod record;
@@ -9,3 +10,5 @@ pub mod replay;
 pub mod scene;
 pub mod serve;
 pub mod session;
+pub mod tcp;
+pub mod token;

@@ -2,9 +2,10 @@
 
 use awda_infer::{convert_to_nnef, LoadOptions, Model};
 use awda_run::bench::{self, BenchOptions};
+use awda_run::input::Threaded;
 use awda_run::profile::load_profile;
 use awda_run::record::{Header, Recorder};
-use awda_run::serve::{End, Link};
+use awda_run::serve::{End, Link, Never};
 use awda_run::session::Session;
 use awda_run::{error, info, log};
 use std::io::BufWriter;
@@ -89,7 +90,16 @@ fn serve(a: &args::Args) -> Result<ExitCode, String> {
     if model.is_none() {
         info!("no model: plans come by SetPlan only (oracle mode)");
     }
+    let token = awda_run::token::load(
+        a.token_file.as_deref(),
+        std::env::var(awda_run::token::TOKEN_ENV).ok(),
+    )?;
+    if token.is_some() {
+        info!("a token is required: every Hello must be a HelloToken carrying it");
+    }
+    let limits = profile.link;
     let mut session = Session::new(profile, model, a.max_demo_frames);
+    session.set_token(token);
     let mut recorder = match &a.record {
         Some(file) => {
             let f = std::fs::File::create(file).map_err(|e| format!("{}: {e}", file.display()))?;
@@ -104,51 +114,50 @@ fn serve(a: &args::Args) -> Result<ExitCode, String> {
         }
         None => None,
     };
-    let mut link = Link::default();
     let clock = Instant::now();
     let result = match &a.link {
         LinkArg::Stdio => {
-            let (stdin, stdout) = (std::io::stdin().lock(), std::io::stdout().lock());
+            let mut link = Link::default();
+            let mut stdin = Threaded::new(std::io::stdin());
+            let stdout = std::io::stdout().lock();
             link.serve(
                 &mut session,
-                stdin,
+                &mut stdin,
                 BufWriter::new(stdout),
                 recorder.as_mut(),
                 clock,
+                &mut Never,
             )
-            .map(|_| ())
+            .map(|end| end == End::Closed && session.refused())
         }
         LinkArg::Tcp(addr) => {
-            let listener = std::net::TcpListener::bind(addr).map_err(|e| format!("{addr}: {e}"))?;
+            let addrs = awda_run::tcp::loopback_addrs(addr)?;
+            let listener =
+                std::net::TcpListener::bind(&addrs[..]).map_err(|e| format!("{addr}: {e}"))?;
             info!("listening on {addr}");
-            loop {
-                let (stream, peer) = listener.accept().map_err(|e| e.to_string())?;
-                info!("robot connected from {peer}");
-                let _ = stream.set_nodelay(true);
-                let rx = stream.try_clone().map_err(|e| e.to_string())?;
-                match link.serve(
-                    &mut session,
-                    rx,
-                    BufWriter::new(stream),
-                    recorder.as_mut(),
-                    clock,
-                ) {
-                    Ok(End::Eof) | Ok(End::Closed) => info!("robot disconnected"),
-                    Err(e) => error!("link: {e}"),
-                }
-                if a.record.is_some() {
-                    break Ok(());
-                }
-            }
+            awda_run::tcp::serve(
+                &listener,
+                &mut session,
+                limits,
+                recorder.as_mut(),
+                clock,
+                a.record.is_some(),
+            )
+            .map(|served| served.refused)
         }
     };
     if let Some(r) = recorder.as_mut() {
         r.flush().map_err(|e| e.to_string())?;
     }
     info!("link closed; peak_rss_kib={}", peak_rss_kib().unwrap_or(0));
-    result
-        .map(|_| ExitCode::SUCCESS)
-        .map_err(|e| format!("link: {e}"))
+    match result {
+        Ok(false) => Ok(ExitCode::SUCCESS),
+        Ok(true) => {
+            error!("the robot's Hello was refused (see the error above)");
+            Ok(ExitCode::from(3))
+        }
+        Err(e) => Err(format!("link: {e}")),
+    }
 }
 
 fn replay(a: &args::Args) -> Result<ExitCode, String> {

@@ -1,8 +1,10 @@
 //! Recording of every frame in and out, for `awda-run replay`.
 //!
 //! Layout: the magic `AWDAREC1`, a u32 LE length and a JSON header ([`Header`]), then
-//! one entry per frame: direction (0 in, 1 out), the time in milliseconds (u64 LE) the
-//! runtime used for it, the length (u32 LE) and the frame's bytes as on the wire.
+//! one entry per frame: direction (0 in, 1 out, 2 a watchdog tick), the time in
+//! milliseconds (u64 LE) the runtime used for it, the length (u32 LE) and the frame's
+//! bytes as on the wire (none for a tick: time passed without input and the watchdog
+//! stopped the episode; a replay ticks the session at the same time).
 
 use std::io::{self, Read, Write};
 
@@ -28,6 +30,8 @@ pub enum Dir {
     In,
     /// Runtime to robot.
     Out,
+    /// No frame: the runtime's clock reached the watchdog deadline.
+    Tick,
 }
 
 /// One recorded frame.
@@ -80,17 +84,33 @@ fn bad(what: &str) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidData, what.to_string())
 }
 
+/// `read_exact`, with a cut-short file named as such (where, and what was cut).
+fn fill(r: &mut impl Read, buf: &mut [u8], what: &str) -> io::Result<()> {
+    r.read_exact(buf).map_err(|e| match e.kind() {
+        io::ErrorKind::UnexpectedEof => bad(&format!(
+            "recording truncated: the file ends inside {what} (was awda-run killed while recording?)"
+        )),
+        _ => e,
+    })
+}
+
 /// Reads a whole recording.
 pub fn read(mut r: impl Read) -> io::Result<(Header, Vec<Entry>)> {
     let mut magic = [0u8; 8];
-    r.read_exact(&mut magic)?;
+    fill(&mut r, &mut magic, "the magic")?;
     if &magic != MAGIC {
         return Err(bad("not an awda-run recording (bad magic)"));
     }
     let mut n = [0u8; 4];
-    r.read_exact(&mut n)?;
-    let mut json = vec![0u8; u32::from_le_bytes(n) as usize];
-    r.read_exact(&mut json)?;
+    fill(&mut r, &mut n, "the header")?;
+    let mut json = Vec::new();
+    let len = u32::from_le_bytes(n) as u64;
+    (&mut r).take(len).read_to_end(&mut json)?;
+    if json.len() as u64 != len {
+        return Err(bad(
+            "recording truncated: the file ends inside the header (was awda-run killed while recording?)",
+        ));
+    }
     let v: serde_json::Value =
         serde_json::from_slice(&json).map_err(|_| bad("bad recording header"))?;
     let header = Header {
@@ -110,16 +130,25 @@ pub fn read(mut r: impl Read) -> io::Result<(Header, Vec<Entry>)> {
             Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => break,
             Err(e) => return Err(e),
         }
-        r.read_exact(&mut head[1..])?;
+        let what = format!("entry {}", entries.len() + 1);
+        fill(&mut r, &mut head[1..], &what)?;
         let dir = match head[0] {
             0 => Dir::In,
             1 => Dir::Out,
-            _ => return Err(bad("bad direction byte")),
+            2 => Dir::Tick,
+            b => return Err(bad(&format!("{what}: bad direction byte {b}"))),
         };
         let t_ms = u64::from_le_bytes(head[1..9].try_into().unwrap_or_default());
-        let len = u32::from_le_bytes(head[9..13].try_into().unwrap_or_default()) as usize;
-        let mut bytes = vec![0u8; len];
-        r.read_exact(&mut bytes)?;
+        let len = u32::from_le_bytes(head[9..13].try_into().unwrap_or_default()) as u64;
+        // read through `take`: a corrupt length cannot make us allocate gigabytes
+        let mut bytes = Vec::new();
+        (&mut r).take(len).read_to_end(&mut bytes)?;
+        if bytes.len() as u64 != len {
+            return Err(bad(&format!(
+                "recording truncated: the file ends inside {what}'s frame ({} of {len} bytes; was awda-run killed while recording?)",
+                bytes.len()
+            )));
+        }
         entries.push(Entry { dir, t_ms, bytes });
     }
     Ok((header, entries))

@@ -51,12 +51,29 @@ pub fn replay(file: &Path, model: Option<&Path>) -> Result<ReplayReport, String>
         frames_out: 0,
         mismatch: None,
     };
-    for entry in entries.iter().filter(|e| e.dir == Dir::In) {
-        report.frames_in += 1;
+    let mut last_t = 0u64;
+    for (i, entry) in entries
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.dir != Dir::Out)
+    {
+        if entry.t_ms < last_t {
+            return Err(format!(
+                "{}: entry {}: time goes backwards ({} ms after {last_t} ms): not a recording awda-run wrote",
+                file.display(),
+                i + 1,
+                entry.t_ms
+            ));
+        }
+        last_t = entry.t_ms;
         let mut frame = entry.bytes.clone();
-        let replies = if frame.is_empty() {
+        let replies = if entry.dir == Dir::Tick {
+            session.tick(entry.t_ms)
+        } else if frame.is_empty() {
+            report.frames_in += 1;
             session.bad_frame(OVERFLOW)
         } else {
+            report.frames_in += 1;
             match decode_frame(&mut frame) {
                 Ok(msg) => session.handle(&msg, entry.t_ms),
                 Err(e) => session.bad_frame(&e.to_string()),

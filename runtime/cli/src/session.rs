@@ -1,13 +1,15 @@
 //! The protocol, runtime side: one decoded message in, the replies out.
 //!
-//! Independent of the transport and of the clock (time comes with each message), so
-//! serving a robot and replaying a recording run exactly the same code.
+//! Independent of the transport and of the clock (time comes with each message and
+//! with each [`Session::tick`]), so serving a robot and replaying a recording run
+//! exactly the same code. One session serves one connection: [`Session::reset`]
+//! before the next.
 
 use crate::{debug, info, warn};
 use awda_core::{bracket_sample, Executor, ExecutorEvent, Limits, TransitionTable};
 use awda_infer::Model;
 use awda_schema::message::{
-    truncated, DemoFrame, EpisodeStart, ErrorCode, ErrorMessage, Hello, HelloAck, Observation,
+    truncated, DemoFrame, EpisodeStart, ErrorCode, ErrorMessage, HelloAck, Observation, State,
 };
 use awda_schema::{CameraMatrix, Message, Plan, RobotProfile, PROTOCOL_VERSION};
 use heapless::Vec as HVec;
@@ -27,6 +29,12 @@ impl Replies {
         let _ = r.messages.push(m);
         r
     }
+
+    /// These replies followed by `m` (dropped past two: never the case here).
+    fn then(mut self, m: Message<'static>) -> Self {
+        let _ = self.messages.push(m);
+        self
+    }
 }
 
 /// The demo and observation of the episode being set up.
@@ -44,7 +52,15 @@ pub struct Session {
     exec: Box<Executor>,
     model: Option<Model>,
     max_demo_frames: u16,
+    /// The shared token a `HelloToken` must carry (`None`: no token needed).
+    token: Option<String>,
     greeted: bool,
+    /// A `Hello` was refused on this connection (the binary's exit status says so).
+    refused: bool,
+    /// The open episode (between `EpisodeStart` and `EpisodeEnd`).
+    episode: Option<u32>,
+    /// The last `State::step` of the open episode.
+    last_step: Option<u32>,
     setup: Option<Setup>,
     /// T model frames, H x W x 3 each, filled as the chosen demo frames arrive.
     demo: Vec<u8>,
@@ -54,34 +70,43 @@ pub struct Session {
 impl Session {
     /// A session for `profile`, with a model or (oracle mode) without.
     pub fn new(profile: RobotProfile, model: Option<Model>, max_demo_frames: u16) -> Self {
-        let attributes = model.as_ref().map_or(1, |m| m.manifest().attributes.len());
-        // The grasp attribute is "object_in_gripper" wherever the model lists it.
-        let bit = model
-            .as_ref()
-            .and_then(|m| {
-                m.manifest()
-                    .attributes
-                    .iter()
-                    .position(|a| a.as_str() == "object_in_gripper")
-            })
-            .unwrap_or(0);
-        let table = TransitionTable::object_in_gripper(attributes, bit);
-        let exec = Box::new(Executor::new(
-            Limits::from_profile(&profile),
-            table,
-            profile.eye_in_hand.intrinsics,
-        ));
+        let exec = Box::new(fresh_executor(&profile, model.as_ref()));
         let (demo_len, obs_len) = model.as_ref().map_or((0, 0), |m| m.input_sizes());
         Self {
             profile,
             exec,
             model,
             max_demo_frames,
+            token: None,
             greeted: false,
+            refused: false,
+            episode: None,
+            last_step: None,
             setup: None,
             demo: vec![0; demo_len],
             obs: vec![0; obs_len],
         }
+    }
+
+    /// Requires `token` in every `Hello` (a `HelloToken`); `None` requires none.
+    pub fn set_token(&mut self, token: Option<String>) {
+        self.token = token;
+    }
+
+    /// Forgets everything about the connection served so far (greeting, episode, plan,
+    /// demo): the next connection starts as on a fresh session. The model stays loaded.
+    pub fn reset(&mut self) {
+        *self.exec = fresh_executor(&self.profile, self.model.as_ref());
+        self.greeted = false;
+        self.refused = false;
+        self.episode = None;
+        self.last_step = None;
+        self.setup = None;
+    }
+
+    /// True when this connection's `Hello` was refused (wrong version, robot or token).
+    pub fn refused(&self) -> bool {
+        self.refused
     }
 
     /// The executor (for tests and benchmarks).
@@ -89,27 +114,62 @@ impl Session {
         &self.exec
     }
 
+    /// When the next [`Session::tick`] can stop the episode (runtime clock, ms).
+    pub fn deadline(&self) -> Option<u64> {
+        self.exec.watchdog_deadline()
+    }
+
+    /// Time passing at `now_ms` without a message: when no valid `State` came within
+    /// the profile's watchdog limit, the hold to send now and an `Error` (`Timeout`)
+    /// saying the episode was stopped. Later states get the same hold until the next
+    /// `EpisodeStart`.
+    pub fn tick(&mut self, now_ms: u64) -> Replies {
+        let silence = self.exec.watchdog_silence(now_ms).unwrap_or_default();
+        let Some(hold) = self.exec.tick(now_ms) else {
+            return Replies::default();
+        };
+        let episode = self.episode.unwrap_or_default();
+        let text = format!(
+            "no valid State for {silence} ms (limit {} ms): episode {episode} stopped by the watchdog; holding until the next EpisodeStart",
+            self.profile.safety.watchdog_ms
+        );
+        warn!("{text}");
+        Replies::one(Message::Command(hold)).then(Message::Error(ErrorMessage {
+            code: ErrorCode::Timeout,
+            text: truncated(&text),
+        }))
+    }
+
     /// Handles one message received at `now_ms`.
     pub fn handle(&mut self, msg: &Message<'_>, now_ms: u64) -> Replies {
         match msg {
-            Message::Hello(h) => self.hello(h),
+            Message::Hello(h) => self.hello(h.protocol, &h.robot, None),
+            Message::HelloToken(h) => self.hello(h.protocol, &h.robot, Some(&h.token)),
             _ if !self.greeted => self.error(ErrorCode::Protocol, "expected Hello first", true),
             Message::EpisodeStart(e) => self.episode_start(e),
             Message::DemoFrame(f) => self.demo_frame(f),
             Message::Observation(o) => self.observation(o),
+            Message::SetPlan(_) if self.episode.is_none() => self.error(
+                ErrorCode::Protocol,
+                "SetPlan outside an episode: send EpisodeStart first",
+                false,
+            ),
             Message::SetPlan(p) => self.set_plan(p),
-            Message::State(s) => {
-                let c = self.exec.step(s, now_ms);
-                self.log_events(s.step);
-                Replies::one(Message::Command(c))
-            }
+            Message::State(s) => self.state(s, now_ms),
             Message::EpisodeEnd(e) => {
                 let s = self.exec.summary(e.success);
+                let how = if self.exec.watchdog_stopped() {
+                    " (stopped by the watchdog)"
+                } else {
+                    ""
+                };
                 info!(
-                    "episode {} ended: success {}, {} steps, {} waypoints reached, {} aborts, {} holds",
+                    "episode {} ended{how}: success {}, {} steps, {} waypoints reached, {} aborts, {} holds",
                     s.episode, s.success, s.steps, s.waypoints_reached, s.aborts, s.holds
                 );
                 self.setup = None;
+                self.episode = None;
+                self.last_step = None;
                 self.exec.end_episode();
                 Replies::one(Message::EpisodeSummary(s))
             }
@@ -137,20 +197,40 @@ impl Session {
         self.error(ErrorCode::BadFrame, why, false)
     }
 
-    fn hello(&mut self, h: &Hello) -> Replies {
-        if h.protocol != PROTOCOL_VERSION {
-            let text = format!(
-                "protocol {} not supported, this runtime speaks {PROTOCOL_VERSION}",
-                h.protocol
-            );
-            return self.error(ErrorCode::Version, &text, true);
+    fn hello(&mut self, protocol: u8, robot: &str, token: Option<&str>) -> Replies {
+        if self.greeted {
+            let text = match self.episode {
+                Some(e) => format!("a second Hello on this connection, in episode {e}"),
+                None => "a second Hello on this connection".to_string(),
+            };
+            return self.error(ErrorCode::Protocol, &text, false);
         }
-        if h.robot != self.profile.name {
+        if protocol != PROTOCOL_VERSION {
             let text = format!(
-                "robot `{}` does not match profile `{}`",
-                h.robot, self.profile.name
+                "protocol {protocol} not supported, this runtime speaks {PROTOCOL_VERSION}"
             );
-            return self.error(ErrorCode::BadInput, &text, true);
+            return self.refuse(ErrorCode::Version, &text);
+        }
+        if robot != self.profile.name.as_str() {
+            let text = format!(
+                "robot `{robot}` does not match profile `{}`",
+                self.profile.name
+            );
+            return self.refuse(ErrorCode::BadInput, &text);
+        }
+        if let Some(want) = self.token.as_deref() {
+            match token {
+                None => {
+                    return self.refuse(
+                        ErrorCode::Unauthorized,
+                        "this runtime requires a token: send HelloToken",
+                    )
+                }
+                Some(t) if !crate::token::same(t, want) => {
+                    return self.refuse(ErrorCode::Unauthorized, "wrong token")
+                }
+                Some(_) => {}
+            }
         }
         self.greeted = true;
         let (model_id, frames, height, width) = match &self.model {
@@ -160,7 +240,7 @@ impl Session {
             }
             None => (Default::default(), 0, 0, 0),
         };
-        info!("hello from `{}`; model `{}`", h.robot, model_id);
+        info!("hello from `{robot}`; model `{model_id}`");
         Replies::one(Message::HelloAck(HelloAck {
             protocol: PROTOCOL_VERSION,
             model_id,
@@ -174,6 +254,8 @@ impl Session {
     fn episode_start(&mut self, e: &EpisodeStart) -> Replies {
         self.exec.start_episode(e.episode, e.eye_in_hand);
         self.setup = None;
+        self.episode = Some(e.episode);
+        self.last_step = None;
         if !e.camera.is_finite() || !e.eye_in_hand.is_valid() {
             return self.error(
                 ErrorCode::BadInput,
@@ -225,7 +307,14 @@ impl Session {
                 false,
             );
         };
-        if f.index != setup.received || f.index >= setup.expected {
+        if f.index >= setup.expected {
+            let text = format!(
+                "demo frame {} is one too many: EpisodeStart announced {}",
+                f.index, setup.expected
+            );
+            return self.error(ErrorCode::Protocol, &text, false);
+        }
+        if f.index != setup.received {
             let text = format!(
                 "demo frame {} out of order (expected {})",
                 f.index, setup.received
@@ -312,6 +401,28 @@ impl Session {
         }
     }
 
+    /// One control step. Steps must increase within an episode: a repeated or earlier
+    /// one is answered with the hold and a protocol error (the episode holds from then).
+    fn state(&mut self, s: &State, now_ms: u64) -> Replies {
+        if let Some(last) = self.last_step.filter(|&last| s.step <= last) {
+            let text = format!(
+                "state step {} after step {last}: steps must increase",
+                s.step
+            );
+            let r = self.error(ErrorCode::Protocol, &text, false);
+            let hold = self.exec.step(s, now_ms);
+            let mut replies = Replies::one(Message::Command(hold));
+            replies.messages.extend(r.messages);
+            return replies;
+        }
+        if self.episode.is_some() {
+            self.last_step = Some(s.step);
+        }
+        let c = self.exec.step(s, now_ms);
+        self.log_events(s.step);
+        Replies::one(Message::Command(c))
+    }
+
     fn log_events(&self, step: u32) {
         for e in self.exec.events() {
             match e {
@@ -327,10 +438,18 @@ impl Session {
                 }
                 ExecutorEvent::NoObject => debug!("step {step}: no object under the gripper"),
                 ExecutorEvent::BadInput(why) => warn!("step {step}: bad input: {why}; holding"),
-                ExecutorEvent::Watchdog => warn!("step {step}: state came too late; holding"),
+                ExecutorEvent::Watchdog => {
+                    warn!("step {step}: state came too late: episode stopped by the watchdog")
+                }
                 ExecutorEvent::StepLimit => warn!("step {step}: episode step limit; holding"),
             }
         }
+    }
+
+    /// Refuses a `Hello`: an error, and the link closes.
+    fn refuse(&mut self, code: ErrorCode, text: &str) -> Replies {
+        self.refused = true;
+        self.error(code, text, true)
     }
 
     /// Logs and answers an error; the executor holds until the next episode.
@@ -344,4 +463,24 @@ impl Session {
         r.close = close;
         r
     }
+}
+
+/// A fresh executor for `profile` with the transition table of `model`'s attributes.
+fn fresh_executor(profile: &RobotProfile, model: Option<&Model>) -> Executor {
+    let attributes = model.map_or(1, |m| m.manifest().attributes.len());
+    // The grasp attribute is "object_in_gripper" wherever the model lists it.
+    let bit = model
+        .and_then(|m| {
+            m.manifest()
+                .attributes
+                .iter()
+                .position(|a| a.as_str() == "object_in_gripper")
+        })
+        .unwrap_or(0);
+    let table = TransitionTable::object_in_gripper(attributes, bit);
+    Executor::new(
+        Limits::from_profile(profile),
+        table,
+        profile.eye_in_hand.intrinsics,
+    )
 }

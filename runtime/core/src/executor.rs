@@ -50,6 +50,8 @@ pub struct Executor {
     last_gripper: f32,
     asked_depth: bool,
     faulted: bool,
+    /// The watchdog stopped this episode: holds until the next `start_episode`.
+    stopped: bool,
     watchdog: Watchdog,
     episode: u32,
     steps: u32,
@@ -74,6 +76,7 @@ impl Executor {
             last_gripper: lim.gripper.open,
             asked_depth: false,
             faulted: false,
+            stopped: false,
             watchdog: Watchdog::new(lim.safety.watchdog_ms),
             episode: 0,
             steps: 0,
@@ -104,6 +107,7 @@ impl Executor {
         self.last_gripper = self.lim.gripper.open;
         self.asked_depth = false;
         self.faulted = false;
+        self.stopped = false;
         self.watchdog.disarm();
         self.steps = 0;
         self.reached = 0;
@@ -164,6 +168,45 @@ impl Executor {
         self.watchdog.expired(now_ms)
     }
 
+    /// When [`Self::tick`] will stop the episode if no valid state comes first: armed
+    /// from the first valid state of an episode until it ends, a fault or a stop.
+    pub fn watchdog_deadline(&self) -> Option<u64> {
+        if self.faulted || self.stopped {
+            return None;
+        }
+        self.watchdog.deadline()
+    }
+
+    /// Time since the last valid state at `now_ms`, while the watchdog is armed.
+    pub fn watchdog_silence(&self, now_ms: u64) -> Option<u64> {
+        self.watchdog.silence(now_ms)
+    }
+
+    /// True after the watchdog stopped this episode (until the next episode).
+    pub fn watchdog_stopped(&self) -> bool {
+        self.stopped
+    }
+
+    /// Time passing without input: when no valid state came within the watchdog limit,
+    /// stops the episode and returns the hold to send now (gripper unchanged). Later
+    /// states are answered with the same hold until the next episode: a stopped plan is
+    /// never resumed.
+    pub fn tick(&mut self, now_ms: u64) -> Option<Command> {
+        if self.faulted || self.stopped || !self.watchdog.expired(now_ms) {
+            return None;
+        }
+        self.events.clear();
+        self.stop();
+        Some(self.hold(HoldReason::Watchdog, false))
+    }
+
+    fn stop(&mut self) {
+        self.stopped = true;
+        self.watchdog.disarm();
+        self.active = None;
+        self.event(ExecutorEvent::Watchdog);
+    }
+
     /// What the last step noticed.
     pub fn events(&self) -> &[ExecutorEvent] {
         &self.events
@@ -185,17 +228,21 @@ impl Executor {
     pub fn step(&mut self, s: &State, now_ms: u64) -> Command {
         self.events.clear();
         self.steps = self.steps.saturating_add(1);
-        let late = self.watchdog.feed(now_ms);
         if self.faulted {
             return self.hold(HoldReason::Error, false);
         }
+        if self.stopped {
+            return self.hold(HoldReason::Watchdog, false);
+        }
         if !finite3(s.tcp) || !s.gripper.is_finite() {
+            // not a valid state: it does not feed the watchdog
             self.event(ExecutorEvent::BadInput("state has NaN or Inf"));
             return self.hold(HoldReason::BadInput, self.asked_depth);
         }
-        if late {
-            self.event(ExecutorEvent::Watchdog);
-            return self.hold(HoldReason::Watchdog, self.asked_depth);
+        if self.watchdog.feed(now_ms) {
+            // came too late (the link was not polled in time): the same stop as a tick
+            self.stop();
+            return self.hold(HoldReason::Watchdog, false);
         }
         if self.plan.is_none() {
             return self.hold(HoldReason::NoPlan, false);

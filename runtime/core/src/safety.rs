@@ -72,6 +72,17 @@ impl Watchdog {
         late
     }
 
+    /// Time since the last input, when armed.
+    pub fn silence(&self, now_ms: u64) -> Option<u64> {
+        self.last_ms.map(|t| now_ms.saturating_sub(t))
+    }
+
+    /// The first time at which [`Self::expired`] is true, when armed.
+    pub fn deadline(&self) -> Option<u64> {
+        self.last_ms
+            .map(|t| t.saturating_add(self.limit_ms).saturating_add(1))
+    }
+
     /// True when armed and nothing came for longer than the limit before `now_ms`.
     pub fn expired(&self, now_ms: u64) -> bool {
         self.last_ms
@@ -117,6 +128,7 @@ mod tests {
         assert!(!w.feed(100));
         assert!(!w.expired(150));
         assert!(w.expired(201));
+        assert_eq!(w.deadline(), Some(201));
         assert!(w.feed(250));
         w.disarm();
         assert!(!w.feed(10_000));

@@ -182,10 +182,70 @@ fn bad_input_gets_a_safe_hold_with_the_gripper_unchanged() {
         &exec.step(&state(4, [0.0, 0.7, 0.2]), late),
         HoldReason::Watchdog
     ));
-    // past the episode's step limit
+    // past the episode's step limit (a new episode: the watchdog stopped this one)
+    exec.start_episode(5, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.0, 0.7, 0.02], 1), ([0.1, 0.7, 0.2], 1)]))
+        .unwrap();
     let limit = profile().safety.max_episode_steps;
     let c = exec.step(&state(limit, [0.0, 0.7, 0.2]), late + 10);
     assert!(is_hold(&c, HoldReason::StepLimit), "{c:?}");
+}
+
+#[test]
+fn a_watchdog_stop_holds_and_is_never_resumed() {
+    let limit = profile().safety.watchdog_ms as u64;
+    let mut exec = executor();
+    exec.start_episode(8, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.2, 0.7, 0.2], 0), ([0.3, 0.7, 0.2], 0)]))
+        .unwrap();
+    // not armed before the first state
+    assert_eq!(exec.watchdog_deadline(), None);
+    assert!(exec.tick(10 * limit).is_none());
+    let c = exec.step(&state(0, [0.0, 0.7, 0.2]), 100);
+    assert_eq!(c.status, Status::Running);
+    let gripper = c.action.gripper;
+    assert_eq!(exec.watchdog_deadline(), Some(100 + limit + 1));
+    assert!(exec.tick(100 + limit).is_none(), "not yet");
+    // silence past the limit: time alone gives the hold, gripper unchanged
+    let c = exec
+        .tick(100 + limit + 1)
+        .expect("the watchdog fires on silence");
+    assert!(is_hold(&c, HoldReason::Watchdog) && c.action.gripper == gripper);
+    assert!(exec.watchdog_stopped());
+    assert_eq!(exec.watchdog_deadline(), None);
+    assert!(exec.tick(100 + 3 * limit).is_none(), "one stop, one hold");
+    // timely states afterwards do not resume the plan
+    for i in 1..5u32 {
+        let c = exec.step(&state(i, [0.0, 0.7, 0.2]), 100 + limit + 10 * i as u64);
+        assert!(is_hold(&c, HoldReason::Watchdog), "{c:?}");
+    }
+    // a state that comes too late (nobody ticked) stops the episode the same way
+    exec.start_episode(9, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.2, 0.7, 0.2], 0), ([0.3, 0.7, 0.2], 0)]))
+        .unwrap();
+    assert_eq!(
+        exec.step(&state(0, [0.0, 0.7, 0.2]), 0).status,
+        Status::Running
+    );
+    let late = exec.step(&state(1, [0.0, 0.7, 0.2]), limit + 1);
+    assert!(is_hold(&late, HoldReason::Watchdog));
+    let next = exec.step(&state(2, [0.0, 0.7, 0.2]), limit + 2);
+    assert!(is_hold(&next, HoldReason::Watchdog), "{next:?}");
+    // NaN states are not valid: they do not keep the watchdog fed
+    exec.start_episode(10, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.2, 0.7, 0.2], 0)])).unwrap();
+    exec.step(&state(0, [0.0, 0.7, 0.2]), 0);
+    for i in 1..4u32 {
+        exec.step(&state(i, [f32::NAN, 0.7, 0.2]), i as u64 * limit / 2);
+    }
+    assert!(exec.tick(limit + 1).is_some());
+    // the next episode runs again
+    exec.start_episode(11, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.2, 0.7, 0.2], 0)])).unwrap();
+    assert_eq!(
+        exec.step(&state(0, [0.0, 0.7, 0.2]), 0).status,
+        Status::Running
+    );
 }
 
 #[test]

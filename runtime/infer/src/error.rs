@@ -23,6 +23,11 @@ pub enum InferError {
     },
     /// The graph does not match its manifest.
     Mismatch(String),
+    /// The graph uses operators this runtime's tract does not implement (listed).
+    Unsupported(PathBuf, Vec<String>),
+    /// This many tensors are stored as ONNX external data (the runtime loads one
+    /// self-contained file).
+    ExternalData(PathBuf, usize),
     /// Inputs given to [`crate::Model::run`] have the wrong size.
     BadInput(String),
     /// tract failed to optimise or run the graph.
@@ -49,6 +54,17 @@ impl fmt::Display for InferError {
                 write!(f, "manifest schema version {got}, this runtime reads {want}")
             }
             InferError::Mismatch(e) => write!(f, "model does not match its manifest: {e}"),
+            InferError::Unsupported(p, ops) => write!(
+                f,
+                "{}: uses operators this runtime does not implement: {}; export with ONNX opset 9 to 18 operators",
+                p.display(),
+                ops.join(", ")
+            ),
+            InferError::ExternalData(p, n) => write!(
+                f,
+                "{}: {n} weight tensors are stored as ONNX external data in other files; awda-run loads one self-contained .onnx (export again with the weights inside)",
+                p.display()
+            ),
             InferError::BadInput(e) => write!(f, "model input: {e}"),
             InferError::Tract(e) => write!(f, "tract: {e}"),
         }

@@ -179,6 +179,9 @@ fn set_threads(threads: usize) {
 
 type Loaded = (Manifest, TypedModel, [usize; 2]);
 
+/// `TensorProto.DataLocation.EXTERNAL` of the ONNX protobuf.
+const EXTERNAL_DATA: i32 = 1;
+
 fn load_onnx(path: &Path) -> Result<Loaded, InferError> {
     let onnx = tract_onnx::onnx();
     let proto = onnx
@@ -187,6 +190,27 @@ fn load_onnx(path: &Path) -> Result<Loaded, InferError> {
     let graph = proto.graph.as_ref().ok_or_else(|| {
         InferError::NotAModel(path.to_path_buf(), "the file holds no ONNX graph".into())
     })?;
+    // Told apart before tract parses the graph, whose own messages would read as a
+    // corrupt file or a manifest mismatch.
+    let external = graph
+        .initializer
+        .iter()
+        .filter(|t| t.data_location == Some(EXTERNAL_DATA) || !t.external_data.is_empty())
+        .count();
+    if external > 0 {
+        return Err(InferError::ExternalData(path.to_path_buf(), external));
+    }
+    let mut unsupported: Vec<String> = graph
+        .node
+        .iter()
+        .filter(|n| !onnx.op_register.0.contains_key(&n.op_type))
+        .map(|n| n.op_type.clone())
+        .collect();
+    if !unsupported.is_empty() {
+        unsupported.sort();
+        unsupported.dedup();
+        return Err(InferError::Unsupported(path.to_path_buf(), unsupported));
+    }
     let embedded = proto
         .metadata_props
         .iter()

@@ -197,3 +197,58 @@ fn models_without_or_with_a_mismatched_manifest_are_refused() {
     let msg = refusal(&path);
     assert!(msg.contains("differs"), "{msg}");
 }
+
+/// The tiny model with its protobuf changed by `edit`, written into a scratch folder.
+fn edited(name: &str, edit: impl Fn(&mut tract_onnx::pb::ModelProto, &Path)) -> PathBuf {
+    let dir = scratch(name);
+    let mut proto =
+        tract_onnx::pb::ModelProto::decode(std::fs::read(tiny()).unwrap().as_slice()).unwrap();
+    edit(&mut proto, &dir);
+    let path = dir.join("model.onnx");
+    std::fs::write(&path, proto.encode_to_vec()).unwrap();
+    path
+}
+
+#[test]
+fn an_unsupported_operator_is_named_as_such() {
+    let path = edited("unsupported", |p, _| {
+        let graph = p.graph.as_mut().unwrap();
+        graph.node[1].op_type = "NoSuchOperator".into();
+    });
+    let msg = refusal(&path);
+    assert!(
+        msg.contains("does not implement") && msg.contains("NoSuchOperator"),
+        "{msg}"
+    );
+    assert!(!msg.contains("does not match its manifest"), "{msg}");
+}
+
+#[test]
+fn weights_in_external_data_are_refused_with_their_own_reason() {
+    let path = edited("external", |p, dir| {
+        let graph = p.graph.as_mut().unwrap();
+        let t = graph
+            .initializer
+            .iter_mut()
+            .find(|t| !t.raw_data.is_empty())
+            .expect("an initializer with raw data");
+        std::fs::write(dir.join("weights.bin"), &t.raw_data).unwrap();
+        let len = t.raw_data.len();
+        t.raw_data.clear();
+        t.data_location = Some(1);
+        for (key, value) in [
+            ("location", "weights.bin".to_string()),
+            ("offset", "0".to_string()),
+            ("length", len.to_string()),
+        ] {
+            t.external_data
+                .push(tract_onnx::pb::StringStringEntryProto {
+                    key: key.into(),
+                    value,
+                });
+        }
+    });
+    let msg = refusal(&path);
+    assert!(msg.contains("external data"), "{msg}");
+    assert!(!msg.contains("truncated, corrupt"), "{msg}");
+}
