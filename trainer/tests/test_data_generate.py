@@ -118,3 +118,38 @@ def test_ts_paths_differ_between_tasks(root: Path) -> None:
     store = TrajectoryStore(root)
     paths = [store.load(e).provenance["rollout"]["targets"] for e in store.entries(origin="synth")]
     assert len(paths) == 2 and paths[0] != paths[1]  # same slot, two tasks
+
+
+def test_a_killed_run_leaves_no_temporaries_and_a_cut_file_is_made_again(
+    tmp_path: Path, cfg
+) -> None:
+    import subprocess
+    import sys
+
+    from awda.data.storage import load_trajectory
+
+    job = [generate.Job("train", "expert", "reach-v3", (0,))]
+    (first,) = generate.generate(job, tmp_path, cfg, workers=1, progress=False)
+    (entry,) = TrajectoryStore(tmp_path).entries()
+    folder = entry.path.parent
+    # what kills leave behind: an older temporary, one of a writer that is gone, and a
+    # final file cut short (a copy or a full disk)
+    gone = subprocess.run(
+        [sys.executable, "-c", "import os; print(os.getpid())"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    stale = [folder / ".tmp-abc123.npz", folder / f".tmp-{gone.stdout.strip()}-x.npz"]
+    for t in stale:
+        t.write_bytes(b"PK\x03\x04 half a write")
+    data = entry.path.read_bytes()
+    entry.path.write_bytes(data[: len(data) // 2])
+    (again,) = generate.generate(job, tmp_path, cfg, workers=1, progress=False)
+    assert not again.skipped and again.seed == first.seed
+    assert not any(t.exists() for t in stale)
+    assert not list(tmp_path.glob("**/.tmp-*"))
+    assert load_trajectory(entry.path).num_steps == first.steps
+    # and a whole file is still skipped
+    (third,) = generate.generate(job, tmp_path, cfg, workers=1, progress=False)
+    assert third.skipped

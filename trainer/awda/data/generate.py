@@ -19,7 +19,14 @@ import numpy as np
 
 from awda.data import splits
 from awda.data.config import DataConfig
-from awda.data.storage import ATTRIBUTE_NAMES, Trajectory, relative_path, save_trajectory
+from awda.data.storage import (
+    ATTRIBUTE_NAMES,
+    Trajectory,
+    clean_stale_temporaries,
+    is_intact,
+    relative_path,
+    save_trajectory,
+)
 
 if TYPE_CHECKING:  # the sim stack is imported inside workers only
     from awda.data.rollout import Recording
@@ -76,11 +83,17 @@ def shard_jobs(jobs: list[Job], index: int, count: int) -> list[Job]:
 def existing_seed(
     root: Path, split: str, origin: str, task: str, slot: int, retries: int
 ) -> int | None:
-    """The seed of the slot's file already on disk, if any (resumption)."""
+    """The seed of the slot's file already on disk, if any (resumption). A file that is
+    not whole (cut short by a full disk or a copy) is removed: the slot is made again."""
     for retry in range(retries):
         seed = splits.variation_seed(split, origin, slot, retry)
-        if (root / relative_path(split, origin, task, seed)).exists():
+        path = root / relative_path(split, origin, task, seed)
+        if not path.exists():
+            continue
+        if is_intact(path):
             return seed
+        print(f"warning: {path} is damaged; making it again")
+        path.unlink(missing_ok=True)
     return None
 
 
@@ -315,6 +328,9 @@ def generate(
 
     root = Path(root)
     root.mkdir(parents=True, exist_ok=True)
+    stale = clean_stale_temporaries(root)
+    if stale and progress:
+        print(f"removed {len(stale)} temporaries of an interrupted run under {root}")
     results: list[SlotResult] = []
     bar = tqdm(total=sum(len(j.slots) for j in jobs), unit="traj", disable=not progress)
     if workers <= 1:

@@ -61,10 +61,19 @@ class SplitViolation(ValueError):
     """A task/split/origin combination that would leak held-out tasks (or pollute eval)."""
 
 
+def unknown_task(name: str) -> str:
+    """The message for a task name that does not exist, with the nearest real ones."""
+    import difflib
+
+    near = difflib.get_close_matches(name, KNOWN_TASKS, n=3)
+    hint = f"; did you mean {', '.join(near)}?" if near else ""
+    return f"unknown task {name!r}{hint} ('heldout' or 'pick-place' name the held-out sets)"
+
+
 def check_allowed(task: str, split: str, origin: str) -> None:
     """Raise `SplitViolation` unless `task` may be generated into `split` with `origin`."""
     if task not in KNOWN_TASKS:
-        raise SplitViolation(f"unknown task {task!r}")
+        raise SplitViolation(unknown_task(task))
     if split not in SPLITS or origin not in ORIGINS:
         raise SplitViolation(f"unknown split/origin {split!r}/{origin!r}")
     if (split, origin) not in SEED_BASE:

@@ -22,6 +22,7 @@ import numpy as np
 from awda.data.splits import ALL_HELDOUT_TASKS, SplitViolation
 
 FORMAT_VERSION = 1
+TMP_PREFIX = ".tmp-"
 ATTRIBUTE_NAMES = ["object_in_gripper"]
 
 # name -> (dtype, trailing shape; None = the step count S or frame count N decided per file)
@@ -134,7 +135,8 @@ def save_trajectory(traj: Trajectory, root: str | Path) -> Path:
         "provenance": traj.provenance,
         "sha256": _digest(arrays),
     }
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".npz")
+    # the writer's pid in the name: a later run can tell an abandoned temporary
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f"{TMP_PREFIX}{os.getpid()}-", suffix=".npz")
     try:
         with os.fdopen(fd, "wb") as f:
             _write_npz(f, {"meta": np.array(json.dumps(meta)), **arrays})
@@ -145,6 +147,44 @@ def save_trajectory(traj: Trajectory, root: str | Path) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # someone else's live process
+    return True
+
+
+def clean_stale_temporaries(root: str | Path) -> list[Path]:
+    """Remove the temporaries of writes a kill interrupted (their writer is gone, or
+    they predate pid-named temporaries); returns what was removed."""
+    removed = []
+    for tmp in Path(root).glob(f"*/*/*/{TMP_PREFIX}*.npz"):
+        pid = tmp.name[len(TMP_PREFIX) :].split("-", 1)[0]
+        if pid.isdigit() and (int(pid) == os.getpid() or _pid_alive(int(pid))):
+            continue  # a live writer's file
+        tmp.unlink(missing_ok=True)
+        removed.append(tmp)
+    return removed
+
+
+def is_intact(path: str | Path) -> bool:
+    """A cheap check that a trajectory file is whole: the zip's directory (at its end,
+    so a truncated file has none) opens and lists every array. `load_trajectory`
+    verifies the contents too."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            size = Path(path).stat().st_size
+            if any(i.header_offset + i.compress_size > size for i in z.infolist()):
+                return False
+    except (OSError, zipfile.BadZipFile, ValueError):
+        return False
+    return {f"{n}.npy" for n in ("meta", *ARRAY_SPECS)} <= names
 
 
 def load_trajectory(path: str | Path) -> Trajectory:
@@ -193,7 +233,10 @@ class TrajectoryStore:
     def __init__(self, root: str | Path):
         self.root = Path(root)
         if not self.root.is_dir():
-            raise FileNotFoundError(f"no data set at {self.root}")
+            raise FileNotFoundError(
+                f"no data set at {self.root}: make one with `awda data metaworld --split all "
+                f"--preset cpu --out {self.root}` (`make train` makes data/metaworld)"
+            )
         self._entries = sorted(self._scan(), key=lambda e: (e.split, e.origin, e.task, e.seed))
         # A held-out task anywhere but the eval pool's expert demos is a leak: refuse the
         # whole root rather than let a trainer read it (files copied in by hand included).

@@ -21,7 +21,7 @@ def _checkpoint_models(args: argparse.Namespace, out: Path) -> list[Path]:
     else:
         ckpts = [Path(p) for p in spec.split(",")]
     if not ckpts:
-        raise FileNotFoundError(f"{run}: no checkpoints")
+        raise FileNotFoundError(f"{run}: no checkpoints (train one with `awda train`)")
     models = []
     for ck in ckpts:
         target = out / "models" / f"{ck.stem}.onnx"

@@ -34,7 +34,7 @@ def resolve_tasks(text: str) -> list[str]:
     names = [t if t.endswith("-v3") or t.startswith("pp-") else f"{t}-v3" for t in names]
     for t in names:
         if t not in splits.KNOWN_TASKS:
-            raise ValueError(f"unknown task {t!r}")
+            raise ValueError(splits.unknown_task(t))
     return names
 
 
@@ -54,6 +54,12 @@ def plan_episodes(
 
         if data_root is None:
             raise ValueError("model evaluation needs --data (a root with the eval pool)")
+        if not Path(data_root).is_dir():
+            raise FileNotFoundError(
+                f"no eval pool at {data_root} (the demos the model is shown): make one with "
+                f"`awda data metaworld --split eval --preset cpu --per-task 5 "
+                f"--tasks {','.join(tasks)} --out {data_root}`, or pass --data ROOT"
+            )
         store = TrajectoryStore(data_root)
         for t in tasks:
             pool[t] = store.entries(split="eval", origin="expert", task=t)

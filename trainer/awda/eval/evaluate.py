@@ -24,6 +24,16 @@ def model_settings(model: Path) -> tuple[str, int]:
     """(model id, image size) from the manifest beside the ONNX file."""
     from awda.link.manifest import read_manifest
 
+    if not model.is_file():
+        raise FileNotFoundError(
+            f"no model at {model}: train and export one with `make train`, "
+            "or use the shipped models/metaworld-cpu.onnx"
+        )
+    if not manifest_path(model).is_file():
+        raise FileNotFoundError(
+            f"{model}: no manifest beside it ({model}.manifest.json); "
+            "`awda export` writes one with each model"
+        )
     man = read_manifest(manifest_path(model))
     if man.height != man.width:
         raise ValueError(f"{model}: non-square images ({man.height}x{man.width}) unsupported")

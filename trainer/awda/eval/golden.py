@@ -119,6 +119,8 @@ def install(files: dict[str, bytes], dest: Path, overwrite: bool) -> list[str]:
 
 def regenerate(model: Path, task: str, oracle_task: str, overwrite: bool) -> list[str]:
     """Makes the golden files of `model` and installs them under models/golden/."""
+    if not model.is_file():
+        raise FileNotFoundError(f"no model at {model}: goldens are made for a shipped model")
     with tempfile.TemporaryDirectory(prefix="awda-golden-") as tmp:
         files = make_golden(model, task, oracle_task, Path(tmp))
     return install(files, GOLDEN_ROOT / model.stem, overwrite)

@@ -126,11 +126,17 @@ def predict(
     engine: str = "runtime",
 ) -> dict[str, Any]:
     """Writes out/plan.json and out/plan.png; returns the plan object."""
-    from awda.eval.evaluate import manifest_path
+    from awda.eval.evaluate import manifest_path, model_settings
     from awda.eval.pictures import draw_plan
     from awda.eval.wire import fit_images
     from awda.link.manifest import read_manifest
 
+    model_settings(model)  # names a missing model or manifest
+    for what, path in (("demo video or frame folder", demo), ("scene image", image)):
+        if not path.exists():
+            raise FileNotFoundError(f"no {what} at {path}")
+    if not camera.is_file():
+        raise FileNotFoundError(f"no camera file at {camera} (JSON: the scene camera's 4x4 M)")
     man = read_manifest(manifest_path(model))
     frames = load_frames(demo)
     scene = np.asarray(Image.open(image).convert("RGB"))
