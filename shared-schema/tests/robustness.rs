@@ -278,8 +278,8 @@ fn damage_gives_typed_errors() {
         Err(FrameError::WrongVersion { got: 7 })
     );
     assert_eq!(
-        decode_frame(&mut frame_raw(&[PROTOCOL_VERSION, 12])),
-        Err(FrameError::UnknownMessage { tag: 12 })
+        decode_frame(&mut frame_raw(&[PROTOCOL_VERSION, 13])),
+        Err(FrameError::UnknownMessage { tag: 13 })
     );
     assert_eq!(
         decode_frame(&mut frame_raw(&[PROTOCOL_VERSION, 0x80])),

@@ -71,7 +71,7 @@ def test_damage_gives_typed_errors():
     cases = [
         (bytes(bad), framing.BadCrc),
         (raw(bytes([7, 9, 1])), framing.WrongVersion),
-        (raw(bytes([1, 12])), framing.UnknownMessage),
+        (raw(bytes([1, 13])), framing.UnknownMessage),  # 13: the first tag past HelloToken
         (raw(bytes([1, 0x80])), framing.Truncated),
         (raw(bytes([1, 0, 1, 30, ord("a")])), framing.Truncated),
         (raw(bytes([1, 9, 1, 0])), framing.Malformed),

@@ -14,7 +14,7 @@ import threading
 from pathlib import Path
 
 from awda.link.framing import FrameError, FrameStream, encode_frame
-from awda.link.messages import Error, Message
+from awda.link.messages import Error, ErrorCode, Message
 
 REPO = Path(__file__).resolve().parents[3]
 DEFAULT_PROFILE = REPO / "profiles" / "metaworld-sawyer.toml"
@@ -31,6 +31,11 @@ class RuntimeFault(RuntimeError):
 
 def find_runtime(explicit: str | None = None) -> Path:
     """The `awda-run` binary: explicit path, $AWDA_RUN, cargo target folders, then PATH."""
+    if explicit and not (Path(explicit).is_file() and os.access(explicit, os.X_OK)):
+        raise FileNotFoundError(
+            f"--runtime {explicit}: no awda-run there; build it with "
+            "`cargo build --release -p awda-run` (target/release/awda-run)"
+        )
     candidates = [explicit, os.environ.get("AWDA_RUN")]
     target = os.environ.get("CARGO_TARGET_DIR")
     if target:
@@ -96,7 +101,9 @@ class RuntimeLink:
         if isinstance(item, Exception):
             raise RuntimeFault("runtime_crash", f"read failed ({item}); {self._exit()}")
         if isinstance(item, Error):
-            raise RuntimeFault("runtime_error", f"{item.code.value}: {item.text}")
+            # the runtime's watchdog stopped the episode (the robot side was too slow)
+            reason = "watchdog_stop" if item.code is ErrorCode.TIMEOUT else "runtime_error"
+            raise RuntimeFault(reason, f"{item.code.value}: {item.text}")
         return item
 
     def expect(self, kind: type, timeout: float) -> Message:

@@ -7,7 +7,13 @@ import enum
 from dataclasses import dataclass, field
 from typing import Annotated
 
-from awda.link.limits import MAX_ID_LEN, MAX_NAME_LEN, MAX_PLAN_WAYPOINTS, MAX_TEXT_LEN
+from awda.link.limits import (
+    MAX_ID_LEN,
+    MAX_NAME_LEN,
+    MAX_PLAN_WAYPOINTS,
+    MAX_TEXT_LEN,
+    MAX_TOKEN_LEN,
+)
 from awda.link.wire import (
     BOOL,
     BYTES,
@@ -173,6 +179,7 @@ class ErrorCode(enum.Enum):
     MODEL = "Model"
     TIMEOUT = "Timeout"
     INTERNAL = "Internal"
+    UNAUTHORIZED = "Unauthorized"
 
 
 @dataclass(frozen=True)
@@ -181,6 +188,15 @@ class Hello:
 
     protocol: Annotated[int, U8]
     robot: Annotated[str, Str(MAX_NAME_LEN)]
+
+
+@dataclass(frozen=True)
+class HelloToken:
+    """Robot -> runtime: opens the session with the shared token a runtime may require."""
+
+    protocol: Annotated[int, U8]
+    robot: Annotated[str, Str(MAX_NAME_LEN)]
+    token: Annotated[str, Str(MAX_TOKEN_LEN)]
 
 
 @dataclass(frozen=True)
@@ -297,6 +313,7 @@ Message = (
     | EpisodeEnd
     | EpisodeSummary
     | Error
+    | HelloToken
 )
 # Wire tags are positions in this list: the Rust enum's variant order.
 MESSAGE_TYPES: list[type] = [
@@ -312,6 +329,7 @@ MESSAGE_TYPES: list[type] = [
     EpisodeEnd,
     EpisodeSummary,
     Error,
+    HelloToken,
 ]
 # serde_json names the Rust variant, which differs from the payload struct here.
 MESSAGE = Union(MESSAGE_TYPES, names={PlanReport: "Plan"})

@@ -90,6 +90,17 @@ class SafetyLimits:
 
 
 @dataclass(frozen=True)
+class LinkLimits:
+    """TCP link timeouts and keep-alive; every field optional (Rust's defaults)."""
+
+    stale_ms: Annotated[int, U32] = 1000
+    idle_timeout_ms: Annotated[int, U32] = 0
+    keepalive_idle_s: Annotated[int, U32] = 5
+    keepalive_interval_s: Annotated[int, U32] = 1
+    keepalive_probes: Annotated[int, U32] = 3
+
+
+@dataclass(frozen=True)
 class RobotProfile:
     """A robot, as the runtime sees it."""
 
@@ -103,6 +114,7 @@ class RobotProfile:
     grasp: GraspGains
     depth: DepthLimits
     safety: SafetyLimits
+    link: LinkLimits = LinkLimits()
 
 
 _WIRE = Struct(RobotProfile)

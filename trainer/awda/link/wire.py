@@ -268,6 +268,10 @@ class UnitEnum(Wire):
         return self.cls(obj)
 
 
+def _has_default(f: dataclasses.Field) -> bool:
+    return f.default is not dataclasses.MISSING or f.default_factory is not dataclasses.MISSING
+
+
 class Struct(Wire):
     """A dataclass: its fields in order; each field's wire type comes from its annotation
     (`Annotated[T, wire]`, or the class itself for nested dataclasses and enums)."""
@@ -297,9 +301,13 @@ class Struct(Wire):
         names = [name for name, _ in self.fields]
         if unknown := set(obj) - set(names):
             raise ValueError(f"{self.cls.__name__}: unknown keys {sorted(unknown)}")
-        if missing := [n for n in names if n not in obj]:
+        # a field with a default may be left out (`#[serde(default)]` on the Rust side)
+        optional = {f.name for f in dataclasses.fields(self.cls) if _has_default(f)}
+        if missing := [n for n in names if n not in obj and n not in optional]:
             raise ValueError(f"{self.cls.__name__}: missing keys {missing}")
-        return self.cls(**{name: wire.from_json(obj[name]) for name, wire in self.fields})
+        return self.cls(
+            **{name: wire.from_json(obj[name]) for name, wire in self.fields if name in obj}
+        )
 
 
 class Newtype(Struct):
