@@ -204,7 +204,7 @@ fn tcp_link_on_loopback() {
         .unwrap()
         .port();
     let link = format!("tcp:127.0.0.1:{port}");
-    let mut child = Process::new(BIN)
+    let mut child = Process::new(bin())
         .arg("--profile")
         .arg(profile_path())
         .args(["--link", &link])

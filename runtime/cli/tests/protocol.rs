@@ -125,7 +125,7 @@ fn spawn_env(
     env: Option<&str>,
     extra: &[&str],
 ) -> (std::process::Child, Robot<std::process::ChildStdin>) {
-    let mut cmd = Process::new(BIN);
+    let mut cmd = Process::new(bin());
     cmd.arg("--profile").arg(profile_path()).args(extra);
     match env {
         Some(t) => cmd.env("AWDA_TOKEN", t),
@@ -198,7 +198,7 @@ fn recorded(dir: &std::path::Path) -> std::path::PathBuf {
 }
 
 fn replay_stderr(file: &std::path::Path) -> (bool, String) {
-    let out = Process::new(BIN).arg("replay").arg(file).output().unwrap();
+    let out = Process::new(bin()).arg("replay").arg(file).output().unwrap();
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stderr).into_owned(),

@@ -227,7 +227,7 @@ fn random_valid_message_sequences_never_crash_the_runtime() {
     let (mut images, mut frame) = (Vec::new(), Vec::new());
     while sent < total {
         sessions += 1;
-        let mut child = Process::new(BIN)
+        let mut child = Process::new(bin())
             .arg("--profile")
             .arg(profile_path())
             .args(["--model", model_path().to_str().unwrap(), "-q"])

@@ -15,7 +15,11 @@ use std::process::{Child, Command as Process, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::Duration;
 
-pub const BIN: &str = env!("CARGO_BIN_EXE_awda-run");
+/// The binary under test: this build's, or `AWDA_RUN_BIN` (to run these tests against
+/// another build, e.g. an older commit's).
+pub fn bin() -> String {
+    std::env::var("AWDA_RUN_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_awda-run").into())
+}
 
 /// Longest wait for an answer the runtime owes.
 pub const ANSWER: Duration = Duration::from_secs(20);
@@ -134,7 +138,7 @@ pub fn spawn(extra: &[&str]) -> (Child, Robot<std::process::ChildStdin>) {
 
 /// `awda-run` on stdio with the profile at `profile`.
 pub fn spawn_with(profile: &Path, extra: &[&str]) -> (Child, Robot<std::process::ChildStdin>) {
-    let mut child = Process::new(BIN)
+    let mut child = Process::new(bin())
         .arg("--profile")
         .arg(profile)
         .args(extra)
@@ -215,7 +219,7 @@ pub fn end(robot: &mut Robot<impl Write>) -> EpisodeSummary {
 }
 
 pub fn replay(file: &Path) -> (bool, String) {
-    let out = Process::new(BIN)
+    let out = Process::new(bin())
         .arg("replay")
         .arg(file)
         .stderr(Stdio::null())
@@ -286,7 +290,7 @@ pub fn spawn_tcp_logged(profile: &Path, extra: &[&str], log: Option<&Path>) -> (
         .local_addr()
         .unwrap()
         .port();
-    let child = Process::new(BIN)
+    let child = Process::new(bin())
         .arg("--profile")
         .arg(profile)
         .args(["--link", &format!("tcp:127.0.0.1:{port}")])
