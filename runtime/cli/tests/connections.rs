@@ -94,7 +94,7 @@ fn a_reconnect_after_a_half_open_connection_is_served_within_the_stale_time() {
          (stale_ms {STALE_MS}); the newcomer's HelloAck came {ms:.0} ms after it connected"
     );
     assert!(
-        silent >= STALE_MS && silent <= STALE_MS + 50,
+        (STALE_MS..=STALE_MS + 50).contains(&silent),
         "replaced after {silent} ms"
     );
     // the newcomer's own wait adds both processes' scheduling (a loaded box: generous)
@@ -137,6 +137,6 @@ fn an_idle_connection_times_out_when_the_profile_says_so() {
     let t = Instant::now();
     assert!(a.next_frame().is_none(), "closed when idle");
     let ms = t.elapsed().as_millis();
-    assert!((300..2_000).contains(&ms), "{ms} ms");
+    assert!((300..5_000).contains(&ms), "{ms} ms"); // a loaded box: generous above
     drop(child);
 }

@@ -69,7 +69,7 @@ fn a_silent_peer_gets_a_hold_within_the_limit_and_the_episode_stops_for_good() {
     );
     // the robot's view adds the two processes' scheduling (a loaded box: generous)
     assert!(
-        ms >= (LIMIT_MS - 5) as f64 && ms < (LIMIT_MS + 1_000) as f64,
+        ((LIMIT_MS - 5) as f64..(LIMIT_MS + 1_000) as f64).contains(&ms),
         "{ms:.1} ms"
     );
     // the stopped plan is never resumed, however timely the states are now
