@@ -198,7 +198,11 @@ fn recorded(dir: &std::path::Path) -> std::path::PathBuf {
 }
 
 fn replay_stderr(file: &std::path::Path) -> (bool, String) {
-    let out = Process::new(bin()).arg("replay").arg(file).output().unwrap();
+    let out = Process::new(bin())
+        .arg("replay")
+        .arg(file)
+        .output()
+        .unwrap();
     (
         out.status.success(),
         String::from_utf8_lossy(&out.stderr).into_owned(),
