@@ -146,7 +146,7 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
     if dist.main:
         run_dir.mkdir(parents=True, exist_ok=True)
         save_config(cfg, run_dir / "config.yaml")
-        logger = RunLogger(run_dir)
+        logger = RunLogger(run_dir, resume_step=step)
         print(
             f"run {run_dir}: {count_parameters(model) / 1e6:.2f} M params, "
             f"{data.summary()['tasks']} tasks, resuming at step {step}"
