@@ -29,20 +29,18 @@ def pool(tmp_path_factory):
     return root
 
 
-def test_copy_demo_runs_the_demos_path_on_the_model_episodes(pool, tmp_path) -> None:
-    from awda.data.storage import TrajectoryStore, load_trajectory
-    from awda.eval.episodes import plan_episodes
+def _baseline(pool, out, name: str, seed: int) -> dict:
     from awda.eval.evaluate import evaluate
 
-    summary = evaluate(
+    return evaluate(
         models=[],
         oracle=False,
-        baselines=("copy-demo",),
+        baselines=(name,),
         tasks=[TASK],
         episodes=1,
-        seed=3,
+        seed=seed,
         workers=1,
-        out=tmp_path,
+        out=out,
         data_root=pool,
         runtime=RUNTIME,
         profile=str(DEFAULT_PROFILE),
@@ -50,6 +48,13 @@ def test_copy_demo_runs_the_demos_path_on_the_model_episodes(pool, tmp_path) -> 
         max_steps=150,
         log=lambda _: None,
     )
+
+
+def test_copy_demo_runs_the_demos_path_on_the_model_episodes(pool, tmp_path) -> None:
+    from awda.data.storage import TrajectoryStore, load_trajectory
+    from awda.eval.episodes import plan_episodes
+
+    summary = _baseline(pool, tmp_path, "copy-demo", 3)
     (row,) = [json.loads(line) for line in (tmp_path / "episodes.jsonl").open()]
     assert row["mode"] == "copy-demo" and "copy-demo" in summary
     assert row["failure"] not in ("bridge_error", "runtime_crash", "runtime_hang"), row
@@ -63,19 +68,5 @@ def test_copy_demo_runs_the_demos_path_on_the_model_episodes(pool, tmp_path) -> 
 
 
 def test_unknown_baseline_is_refused(pool, tmp_path) -> None:
-    from awda.eval.evaluate import evaluate
-
     with pytest.raises(ValueError, match="unknown baseline"):
-        evaluate(
-            models=[],
-            oracle=False,
-            baselines=("average",),
-            tasks=[TASK],
-            episodes=1,
-            seed=0,
-            workers=1,
-            out=tmp_path,
-            data_root=pool,
-            runtime=RUNTIME,
-            profile=str(DEFAULT_PROFILE),
-        )
+        _baseline(pool, tmp_path, "average", 0)

@@ -18,7 +18,7 @@ from awda.train.adm import asymmetric_demo_mixup
 from awda.train.checkpoint import load_latest, save_checkpoint
 from awda.train.config import Config, save_config
 from awda.train.logs import RunLogger
-from awda.train.loss import point_loss, waypoint_loss
+from awda.train.loss import batch_point_loss, waypoint_loss
 from awda.train.metrics import evaluate
 from awda.train.samples import FixedPairs, StepBatches, TrainPairs, open_stores
 
@@ -53,14 +53,7 @@ def step_loss(
     loss, sets = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], cfg.loss)
     extras: dict[str, float] = {}
     if "points" in out:
-        aux, dist = point_loss(
-            out["points"],
-            batch["camera"],
-            batch["demo_tcp"],
-            batch["start"],
-            batch["demo_attr"],
-            cfg.loss,
-        )
+        aux, dist = batch_point_loss(out["points"], batch, cfg.loss)
         extras = {"sdtw": loss.item(), "point_loss": aux.item(), "point_err_m": dist.mean().item()}
         loss = loss + aux
     return loss, sets, extras

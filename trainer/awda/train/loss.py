@@ -65,3 +65,12 @@ def point_loss(
     )
     dist = (xyz - labels).norm(dim=-1).detach()
     return cfg.point_weight * err.mean() + cfg.grip_weight * grip, dist
+
+
+def batch_point_loss(
+    points: torch.Tensor, batch: dict[str, torch.Tensor], cfg: LossConfig
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """`point_loss` with its labels taken from a training or validation batch."""
+    return point_loss(
+        points, batch["camera"], batch["demo_tcp"], batch["start"], batch["demo_attr"], cfg
+    )

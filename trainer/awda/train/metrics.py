@@ -9,7 +9,7 @@ import torch
 from awda.model.net import WaypointNet, select_head
 from awda.model.waypoints import SETS
 from awda.train.config import LossConfig
-from awda.train.loss import point_loss, to_robot_frame, waypoint_loss
+from awda.train.loss import batch_point_loss, to_robot_frame, waypoint_loss
 
 THRESHOLD = 0.1  # the attribute is on above this raw value
 WITHIN = 0.10  # metres
@@ -53,14 +53,7 @@ def evaluate(
         out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0, everything=True)
         pred = select_head(out["plan"], batch["head"])
         if "points" in out:
-            _, dist = point_loss(
-                out["points"],
-                batch["camera"],
-                batch["demo_tcp"],
-                batch["start"],
-                batch["demo_attr"],
-                loss_cfg,
-            )
+            _, dist = batch_point_loss(out["points"], batch, loss_cfg)
             point_err.append(dist[:, :-1].flatten().cpu())  # the demo frames'
         copied.append((batch["demo_interaction"] - batch["interaction"]).norm(dim=-1).cpu())
         loss, _ = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], loss_cfg)

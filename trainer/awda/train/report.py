@@ -52,7 +52,7 @@ def split_figures(model: Any, cfg: Any, split: str, pairs: int, mean_point: torc
     """{policy: figures} on `pairs` fixed pairs of `split`."""
     from awda.model.net import select_head
     from awda.model.waypoints import SETS
-    from awda.train.loss import point_loss, to_robot_frame
+    from awda.train.loss import batch_point_loss, to_robot_frame
     from awda.train.metrics import predicted_interaction
     from awda.train.samples import FixedPairs, open_stores
 
@@ -72,14 +72,7 @@ def split_figures(model: Any, cfg: Any, split: str, pairs: int, mean_point: torc
         copies.append(batch["demo_interaction"])
         cams.append(batch["camera"])
         if "points" in out:
-            _, dist = point_loss(
-                out["points"],
-                batch["camera"],
-                batch["demo_tcp"],
-                batch["start"],
-                batch["demo_attr"],
-                cfg.loss,
-            )
+            _, dist = batch_point_loss(out["points"], batch, cfg.loss)
             frame_err.append(dist[:, :-1].flatten())
     gt, cam, size = torch.cat(gts), torch.cat(cams), cfg.model.image_size
     figures = {
