@@ -54,9 +54,15 @@ def test_a_runtime_that_exits_at_once_exits_non_zero(tmp_path, capsys) -> None:
     assert "runtime_crash 1" in capsys.readouterr().err
 
 
-def test_an_explicit_runtime_that_is_missing_is_not_replaced(tmp_path) -> None:
+def test_an_explicit_runtime_that_is_missing_is_not_replaced(tmp_path, capsys) -> None:
+    """Refused with a message naming the path (status 2), never run with another binary."""
+    from awda.eval.link import find_runtime
+
     with pytest.raises(FileNotFoundError, match="/nonexistent/awda-run"):
-        _eval(tmp_path / "eval", "/nonexistent/awda-run")
+        find_runtime("/nonexistent/awda-run")
+    assert _eval(tmp_path / "eval", "/nonexistent/awda-run") == 2
+    assert "/nonexistent/awda-run" in capsys.readouterr().err
+    assert not (tmp_path / "eval" / "episodes.jsonl").exists()
 
 
 @pytest.mark.parametrize(
