@@ -4,8 +4,23 @@ an unset variable must fail the run, not shrink it. Locally, skips stay skips.""
 
 from __future__ import annotations
 
+import stat
+import sys
+from pathlib import Path
+
 import pytest
 from optional import CI
+
+FAKE_RUNTIME = Path(__file__).with_name("eval_fake_runtime.py")
+
+
+@pytest.fixture()
+def fake_runtime(tmp_path: Path) -> str:
+    """An executable standing in for awda-run (eval_fake_runtime.py; FAKE_FAULT picks a fault)."""
+    exe = tmp_path / "awda-run-fake"
+    exe.write_text(f'#!/bin/sh\nexec "{sys.executable}" "{FAKE_RUNTIME}" "$@"\n')
+    exe.chmod(exe.stat().st_mode | stat.S_IXUSR)
+    return str(exe)
 
 
 def _fail_skip(report: pytest.TestReport | pytest.CollectReport) -> None:

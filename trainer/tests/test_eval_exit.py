@@ -3,8 +3,6 @@ failed task included), non-zero when an episode ended in a fault."""
 
 from __future__ import annotations
 
-import stat
-import sys
 from pathlib import Path
 
 import pytest
@@ -12,16 +10,6 @@ import pytest
 from awda.cli import main
 from awda.eval.cli import FAULT_EXIT
 from awda.eval.results import is_fault, read_rows
-
-FAKE = Path(__file__).with_name("eval_fake_runtime.py")
-
-
-@pytest.fixture()
-def fake_runtime(tmp_path: Path) -> str:
-    exe = tmp_path / "awda-run-fake"
-    exe.write_text(f'#!/bin/sh\nexec "{sys.executable}" "{FAKE}" "$@"\n')
-    exe.chmod(exe.stat().st_mode | stat.S_IXUSR)
-    return str(exe)
 
 
 def _eval(out: Path, runtime: str) -> int:

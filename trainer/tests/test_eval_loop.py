@@ -4,25 +4,11 @@ results JSONL, resume, summary, pictures, and a runtime killed mid-episode."""
 from __future__ import annotations
 
 import json
-import stat
-import sys
 from pathlib import Path
-
-import pytest
 
 from awda.eval.evaluate import evaluate
 from awda.eval.link import DEFAULT_PROFILE
 from awda.eval.results import read_rows
-
-FAKE = Path(__file__).with_name("eval_fake_runtime.py")
-
-
-@pytest.fixture()
-def fake_runtime(tmp_path: Path) -> str:
-    exe = tmp_path / "awda-run-fake"
-    exe.write_text(f'#!/bin/sh\nexec "{sys.executable}" "{FAKE}" "$@"\n')
-    exe.chmod(exe.stat().st_mode | stat.S_IXUSR)
-    return str(exe)
 
 
 def _eval(out: Path, runtime: str, episodes: int, video_every: int = 0) -> dict:
