@@ -7,7 +7,7 @@ mod common;
 use awda_schema::message::*;
 use awda_schema::{HoldReason, Message, RgbView, Status, PROTOCOL_VERSION};
 use common::*;
-use std::process::{Command as Process, Stdio};
+use std::process::Command as Process;
 
 fn plan_running(robot: &mut Robot<impl std::io::Write>, episode: u32) {
     start(robot, episode, 0);
@@ -131,14 +131,7 @@ fn spawn_env(
         Some(t) => cmd.env("AWDA_TOKEN", t),
         None => cmd.env_remove("AWDA_TOKEN"),
     };
-    let mut child = cmd
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let robot = Robot::new(child.stdout.take().unwrap(), child.stdin.take().unwrap());
-    (child, robot)
+    spawn_cmd(cmd)
 }
 
 #[test]

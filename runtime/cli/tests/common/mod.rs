@@ -138,10 +138,15 @@ pub fn spawn(extra: &[&str]) -> (Child, Robot<std::process::ChildStdin>) {
 
 /// `awda-run` on stdio with the profile at `profile`.
 pub fn spawn_with(profile: &Path, extra: &[&str]) -> (Child, Robot<std::process::ChildStdin>) {
-    let mut child = Process::new(bin())
-        .arg("--profile")
-        .arg(profile)
-        .args(extra)
+    let mut cmd = Process::new(bin());
+    cmd.arg("--profile").arg(profile).args(extra);
+    spawn_cmd(cmd)
+}
+
+/// Starts a prepared `awda-run` command on the stdio link (the caller sets arguments and
+/// environment); its stderr is discarded.
+pub fn spawn_cmd(mut cmd: Process) -> (Child, Robot<std::process::ChildStdin>) {
+    let mut child = cmd
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
