@@ -212,9 +212,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument(
         "--baseline",
         action="append",
-        choices=["copy-demo"],
+        choices=["copy-demo", "shift-demo"],
         help="also run a policy without a model on the same episodes: copy-demo = the "
-        "demo's recorded path fitted with 5 waypoints and executed in the new scene",
+        "demo's recorded path fitted with 5 waypoints and executed in the new scene; "
+        "shift-demo = that path moved by the object's displacement (privileged)",
     )
     e.add_argument(
         "--tasks",

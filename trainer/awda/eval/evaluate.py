@@ -14,7 +14,7 @@ from awda.eval.episodes import plan_episodes
 from awda.eval.runner import RunSettings, run_episodes
 
 # Policies without a model, run on the same episodes as the models they are shown beside.
-BASELINES = ("copy-demo",)
+BASELINES = ("copy-demo", "shift-demo")
 
 
 def manifest_path(model: Path) -> Path:

@@ -19,7 +19,7 @@ class RunSettings:
     profile: str  # robot profile TOML
     model: str | None  # ONNX file; None = oracle mode (runtime without a model)
     model_id: str
-    mode: str  # "model" | "oracle" | "copy-demo"
+    mode: str  # "model" | "oracle" | "copy-demo" | "shift-demo"
     image_size: int  # what the model takes (manifest H = W)
     out: str
     render_size: int = 112  # what the scene renders: the eval pool's frame size
@@ -97,12 +97,16 @@ class EpisodeRunner:
         scene = self._scene(spec.task)
         ref = expert_reference(scene, spec.task, spec.variation)
         demo, plan, oracle = None, None, None
-        if self.s.mode in ("oracle", "copy-demo"):
+        if self.s.mode in ("oracle", "copy-demo", "shift-demo"):
             from awda.eval.oracle import fit_oracle
 
             # oracle: the episode's own expert; copy-demo: the demo's recorded path, as
-            # if the new scene were the demo's (the trivial policy every model must beat)
+            # if the new scene were the demo's (the trivial policy every model must beat);
+            # shift-demo: that path moved by where the object is now (privileged: the
+            # simulator's object positions, the bound of a "find the object" correction)
             source = ref if self.s.mode == "oracle" else demo_reference(spec.demo_path)
+            if self.s.mode == "shift-demo":
+                source = shifted_reference(source, scene, spec.demo_path, ref.object_start)
             oracle = fit_oracle(source, scene.camera_matrix, iters=self.s.oracle_iters)
             plan = wire.waypoints(oracle.xyz, oracle.bits)
         else:
@@ -174,6 +178,17 @@ def demo_reference(path: str | None):  # noqa: ANN201 - awda.eval.expert.Referen
         success=bool(traj.success.any()),
         object_start=np.full(3, np.nan),
     )
+
+
+def shifted_reference(demo, scene, path: str, object_now):  # noqa: ANN001, ANN201
+    """The demo's path moved by the object's displacement from the demo's scene to this one."""
+    from dataclasses import replace
+
+    from awda.data.storage import load_trajectory
+
+    seed = load_trajectory(path).seed
+    object_then = scene.reset(seed)[4:7]
+    return replace(demo, tcp=demo.tcp + (object_now - object_then)[None, :])
 
 
 def _title(row: dict[str, Any]) -> str:
