@@ -110,3 +110,25 @@ def test_demo_path_model_exports_and_matches_onnxruntime(tmp_path) -> None:
     )
     report = export_onnx(net, tmp_path / "m.onnx", manifest)
     assert report["max_abs_error"] < 1e-4
+
+
+def test_waypoints_move_with_the_object_before_the_grasp_and_with_the_goal_after() -> None:
+    net = WaypointNet(CFG).eval()
+    readout = net.readout
+    with torch.no_grad():
+        for layer in (readout.delta.mlp[-1], readout.correction.mlp[-1]):
+            layer.weight.zero_()
+            layer.bias.zero_()
+        readout.delta.mlp[-1].bias.view(2, 2, 3)[:, 0] = torch.tensor([0.1, 0.0, 0.0])
+        readout.delta.mlp[-1].bias.view(2, 2, 3)[:, 1] = torch.tensor([0.0, 0.2, 0.0])
+    tokens = torch.rand(1, 16, 16)  # [B, h*w, C]: a 4x4 map of 16 channels
+    for logit, shift in ((-30.0, [0.1, 0.0, 0.0]), (30.0, [0.0, 0.2, 0.0])):
+        points = torch.rand(1, 4, 4)
+        points[..., 3] = logit
+        with torch.no_grad():
+            plan, delta = readout(points, tokens)
+            base = torch.softmax(readout.pointer(tokens), -1) @ points[..., :3]
+        torch.testing.assert_close(plan[..., :3] - base, torch.tensor(shift).expand_as(base))
+        held = 1.0 if logit > 0 else 0.0
+        torch.testing.assert_close(plan[..., 3], torch.full_like(plan[..., 3], LABEL_SCALE * held))
+        assert delta.shape == (1, 2, 2, 3)

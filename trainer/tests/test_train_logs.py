@@ -55,3 +55,13 @@ def test_tensorboard_events_past_the_checkpoint_are_purged(tmp_path: Path) -> No
     log.log("train", 30, {"loss": 0.5})
     log.close()
     assert (tmp_path / "tb").is_dir()
+
+
+def test_rows_with_other_keys_stay_under_their_own_columns(tmp_path: Path) -> None:
+    log = RunLogger(tmp_path, tensorboard=False)
+    log.log("train", 1, {"loss": 1.0, "a": 2.0, "b": 3.0})
+    log.log("train", 2, {"b": 5.0, "loss": 4.0, "new": 9.0})  # reordered, one missing, one new
+    log.close()
+    with (tmp_path / "train.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert rows[1] == {"step": "2", "loss": "4.0", "a": "", "b": "5.0"}

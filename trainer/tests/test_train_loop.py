@@ -139,3 +139,31 @@ def test_demo_path_readout_trains_on_its_point_labels(data: Path, tmp_path: Path
     bad = load_config("quick", [f"data.root={data}", "model.readout=demo_path"]).resolved()
     with pytest.raises(ValueError, match="shared_geometry"):
         train(bad, tmp_path / "bad")
+
+
+def test_frames_first_phase_then_the_plan_with_its_displacement_labels(
+    data: Path, tmp_path: Path
+) -> None:
+    """The first seconds train the frame head alone (no plan loss logged), then the whole
+    model with the displacement loss; the log's columns stay aligned across the phases."""
+    over = [
+        f"data.root={data}",
+        "model.readout=demo_path",
+        "augment.shared_geometry=true",
+        "steps=40",
+        "log_every=2",
+        "frames_first_minutes=0.05",
+        "loss.delta_weight=2",
+    ]
+    train(load_config("quick", over).resolved(), tmp_path / "run")
+    rows = _rows(tmp_path / "run" / "train.csv")
+    first = [r for r in rows if r["sdtw"] == "nan"]
+    later = [r for r in rows if r["sdtw"] != "nan"]
+    assert first and later and rows.index(later[0]) == len(first)  # one switch, in order
+    assert all(r["delta_l1"] == "nan" for r in first)
+    assert all(0 <= float(r["delta_l1"]) < 5 and float(r["point_err_m"]) < 2 for r in later)
+    val = _rows(tmp_path / "run" / "val.csv")[-1]
+    assert 0 <= float(val["delta_l1"]) < 5 and 0 <= float(val["demo_grip_recall"]) <= 1
+    paper = [f"data.root={data}", "frames_first_minutes=1"]
+    with pytest.raises(ValueError, match="frame head"):
+        train(load_config("quick", paper).resolved(), tmp_path / "bad")

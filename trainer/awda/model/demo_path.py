@@ -83,21 +83,30 @@ class DemoPathReadout(nn.Module):
             channels, side, side, hidden, dropout, heads, waypoints, attributes
         )
         self.pointer = WaypointReadout(channels, side, side, hidden, dropout, heads, waypoints, 0)
+        # (object, goal) displacement, each (du, dv, dw): a 2-"waypoint" readout
+        self.delta = WaypointReadout(channels, side, side, hidden, dropout, heads, 2, 0)
         self.pointer.mlp[-1] = nn.Linear(hidden, heads * waypoints * frames)
         self.pointer.shape = (heads, waypoints, frames)
         with torch.no_grad():  # start as "copy the demo's path": no correction, prior pointer
-            for layer in (self.correction.mlp[-1], self.pointer.mlp[-1]):
+            for layer in (self.correction.mlp[-1], self.pointer.mlp[-1], self.delta.mlp[-1]):
                 layer.weight.mul_(0.01)
                 layer.bias.zero_()
             self.pointer.mlp[-1].bias.copy_(pointer_prior(frames).repeat(heads, 1).flatten())
 
-    def forward(self, points: torch.Tensor, tokens: torch.Tensor) -> torch.Tensor:
-        """points [B, T, 4] (u, v, w, grip logit) of the demo frames, tokens [B, h*w, C]."""
+    def forward(
+        self, points: torch.Tensor, tokens: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """points [B, T, 4] (u, v, w, grip logit) of the demo frames, tokens [B, h*w, C] ->
+        (plan [B, heads, 15, 3 + k], displacement [B, heads, 2, 3] of object and goal)."""
         alpha = torch.softmax(self.pointer(tokens).float(), dim=-1)  # [B, heads, 15, T]
-        attr = LABEL_SCALE * torch.sigmoid(points[..., 3:4]).expand(-1, -1, self.attributes)
-        path = torch.cat((points[..., :3], attr), -1)  # [B, T, 3 + k]
-        copied = torch.einsum("bhwt,btd->bhwd", alpha, path)
-        return copied + self.correction(tokens).float()
+        held = torch.sigmoid(points[..., 3:4])
+        path = torch.cat((points[..., :3], held), -1)  # [B, T, 4]
+        copied = torch.einsum("bhwt,btd->bhwd", alpha, path)  # [B, heads, 15, 4]
+        delta = self.delta(tokens).float()  # [B, heads, 2, 3]
+        gate = copied[..., 3:4]  # held: follow the goal; not yet: follow the object
+        moved = copied[..., :3] + (1 - gate) * delta[:, :, :1] + gate * delta[:, :, 1:]
+        attr = (LABEL_SCALE * gate).expand(-1, -1, -1, self.attributes)
+        return torch.cat((moved, attr), -1) + self.correction(tokens).float(), delta
 
     def init_depth(self, depth: float) -> None:
         """No-op: depth starts in the frame head (`FramePointHead.depth0`)."""

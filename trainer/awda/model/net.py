@@ -62,7 +62,8 @@ class WaypointNet(nn.Module):
 
     def forward_all(self, demo: torch.Tensor, obs: torch.Tensor) -> dict[str, torch.Tensor]:
         """{"plan": [B, heads, 15, 3 + k]} and, for the demo-path readout, "points":
-        [B, T + 1, 4] (u, v, w, grip logit) of the tool in every frame, o1 last."""
+        [B, T + 1, 4] (u, v, w, grip logit) of the tool in every frame, o1 last, and "delta":
+        [B, heads, 2, 3], the object's and the goal's (u, v, w) displacement demo -> o1."""
         b, t = demo.shape[:2]
         frames = torch.cat((demo, obs.unsqueeze(1)), 1)  # [B, T + 1, H, W, 3], o1 last
         x = (frames.flatten(0, 1).permute(0, 3, 1, 2) - self.mean) / self.std
@@ -79,7 +80,18 @@ class WaypointNet(nn.Module):
         if self.points is None:
             return {"plan": self.readout(o1)}
         points = self.points(fine, x).view(b, t + 1, 4)
-        return {"plan": self.readout(points[:, :t], o1), "points": points}
+        plan, delta = self.readout(points[:, :t], o1)
+        return {"plan": plan, "points": points, "delta": delta}
+
+    def frame_points(self, frames: torch.Tensor) -> torch.Tensor:
+        """[B, N, H, W, 3] in [0, 1] -> [B, N, 4] (u, v, w, grip logit): the frame head
+        alone, no attention (the frames-first phase of training)."""
+        if self.points is None:
+            raise ValueError("frame_points needs the demo_path readout")
+        b, n = frames.shape[:2]
+        x = (frames.flatten(0, 1).permute(0, 3, 1, 2) - self.mean) / self.std
+        fine, x = self.trunk.pyramid(x)
+        return self.points(fine, x).view(b, n, 4)
 
     def init_depth(self, depth: float) -> None:
         """Start the depth outputs at a typical camera depth, so early back-projections

@@ -77,6 +77,10 @@ class LossConfig:
     # its "object in gripper" cross-entropy (privileged labels from the recorded states).
     point_weight: float = 5.0
     grip_weight: float = 0.2
+    grip_pos_weight: float = 1.0  # > 1: "held" frames count more (they are the minority)
+    # Demo-path readout only: weight of the object's and goal's displacement (L1 in
+    # (u, v, w); privileged labels: data/scene_points.py). 0: learnt from soft-DTW alone.
+    delta_weight: float = 0.0
 
 
 @dataclass
@@ -87,6 +91,10 @@ class Config:
     steps: int = 2000
     minutes: float | None = None  # wall-clock budget of training (None: `steps` alone)
     bf16: bool = False  # bf16 autocast of the forward pass (the loss stays fp32/fp64)
+    # Demo-path readout only: the first minutes train the trunk and frame head alone on
+    # clean frames (no attention, no soft-DTW): ~3x the frames per second, so the tool is
+    # found in every frame before the plan is learnt from it.
+    frames_first_minutes: float = 0.0
     batch_size: int = 30
     lr: float = 5e-4
     weight_decay: float = 0.0  # the authors' AdamW with no decay

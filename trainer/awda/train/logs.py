@@ -62,8 +62,12 @@ class RunLogger:
         path = self.run_dir / f"{stream}.csv"
         row = {"step": step, **{k: round(float(v), 6) for k, v in values.items()}}
         new = not path.exists() or path.stat().st_size == 0
+        # A stream keeps its first row's columns (a phase may log fewer keys: left empty;
+        # a key the header lacks goes to TensorBoard only), so no value lands under
+        # another column's name.
+        fields = list(row) if new else _header(path)
         buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=list(row))
+        w = csv.DictWriter(buf, fieldnames=fields, extrasaction="ignore")
         if new:
             w.writeheader()
         w.writerow(row)
@@ -76,3 +80,8 @@ class RunLogger:
     def close(self) -> None:  # noqa: D102
         if self.tb is not None:
             self.tb.close()
+
+
+def _header(path: Path) -> list[str]:
+    with path.open(newline="") as f:
+        return next(csv.reader(f), [])

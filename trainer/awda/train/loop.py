@@ -18,7 +18,7 @@ from awda.train.adm import asymmetric_demo_mixup
 from awda.train.checkpoint import load_latest, save_checkpoint
 from awda.train.config import Config, save_config
 from awda.train.logs import RunLogger
-from awda.train.loss import batch_point_loss, waypoint_loss
+from awda.train.loss import batch_point_loss, delta_loss, waypoint_loss
 from awda.train.metrics import evaluate
 from awda.train.samples import FixedPairs, StepBatches, TrainPairs, open_stores
 
@@ -33,6 +33,8 @@ def _init_depth(model: WaypointNet, data: TrainPairs) -> None:
 
 def _check(cfg: Config) -> None:
     """Settings that only make sense together."""
+    if cfg.frames_first_minutes and cfg.model.readout != "demo_path":
+        raise ValueError("frames_first_minutes trains the demo_path readout's frame head")
     if cfg.model.readout == "demo_path" and cfg.augment.enabled and not cfg.augment.shared_geometry:
         raise ValueError(
             "the demo_path readout reads demo points in o1's camera: set augment.shared_geometry"
@@ -56,7 +58,27 @@ def step_loss(
         aux, dist = batch_point_loss(out["points"], batch, cfg.loss)
         extras = {"sdtw": loss.item(), "point_loss": aux.item(), "point_err_m": dist.mean().item()}
         loss = loss + aux
+    if "delta" in out:
+        moved = delta_loss(
+            select_head(out["delta"], batch["head"]), batch["delta"], batch["delta_known"]
+        )
+        extras["delta_l1"] = moved.item()
+        loss = loss + cfg.loss.delta_weight * moved
     return loss, sets, extras
+
+
+def frames_loss(
+    model: WaypointNet, batch: dict[str, torch.Tensor], cfg: Config
+) -> tuple[torch.Tensor, torch.Tensor, dict[str, float]]:
+    """The frames-first phase: the trunk and frame head alone on the clean demo frames and
+    o1, supervised by the recorded tool points and grip (no attention, no plan)."""
+    frames = torch.cat((batch["demo"], batch["obs"].unsqueeze(1)), 1).float() / 255.0
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
+        points = model.frame_points(frames)
+    loss, dist = batch_point_loss(points, batch, cfg.loss)
+    nan = float("nan")  # no plan in this phase; the same keys keep the log's columns
+    extras = {"sdtw": nan, "point_loss": loss.item(), "point_err_m": dist.mean().item()}
+    return loss, torch.full((5,), nan), {**extras, "delta_l1": nan}
 
 
 def _own_generator(cfg: Config) -> torch.Generator:
@@ -108,6 +130,8 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
     run_dir = Path(run_dir)
     _check(cfg)
     dist = ddp.setup(cfg.device)
+    if dist.world > 1 and cfg.frames_first_minutes:
+        raise ValueError("frames_first_minutes runs without DDP's gradient sync: one process")
     torch.set_num_threads(cfg.threads)
     torch.manual_seed(cfg.seed + dist.rank)
     store, demo_store = open_stores(cfg)
@@ -165,11 +189,14 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
         t0 = time.perf_counter()
         batch = {k: v.to(dist.device) for k, v in next(batches).items()}
         t1 = time.perf_counter()
-        demo, obs = batch["demo"].float() / 255.0, batch["obs"].float() / 255.0
-        if cfg.adm:  # seeded by the step, so a resumed run mixes the same way
-            gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step * 97 + dist.rank)
-            demo, obs = asymmetric_demo_mixup(demo, obs, cfg.adm_prob, gen)
-        loss, sets, extras = step_loss(net, batch, demo, obs, cfg)
+        if time.perf_counter() - t_start < cfg.frames_first_minutes * 60:
+            loss, sets, extras = frames_loss(model, batch, cfg)
+        else:
+            demo, obs = batch["demo"].float() / 255.0, batch["obs"].float() / 255.0
+            if cfg.adm:  # seeded by the step, so a resumed run mixes the same way
+                gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step * 97 + dist.rank)
+                demo, obs = asymmetric_demo_mixup(demo, obs, cfg.adm_prob, gen)
+            loss, sets, extras = step_loss(net, batch, demo, obs, cfg)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()

@@ -61,7 +61,9 @@ def point_loss(
     err = (xyz - labels).abs().sum(-1)  # L1 in metres: robust while the head is far off
     t = demo_tcp.shape[1]
     grip = torch.nn.functional.binary_cross_entropy_with_logits(
-        points[:, :t, 3].float(), demo_attr[..., 0]
+        points[:, :t, 3].float(),
+        demo_attr[..., 0],
+        pos_weight=torch.tensor(cfg.grip_pos_weight),
     )
     dist = (xyz - labels).norm(dim=-1).detach()
     return cfg.point_weight * err.mean() + cfg.grip_weight * grip, dist
@@ -74,3 +76,10 @@ def batch_point_loss(
     return point_loss(
         points, batch["camera"], batch["demo_tcp"], batch["start"], batch["demo_attr"], cfg
     )
+
+
+def delta_loss(delta: torch.Tensor, label: torch.Tensor, known: torch.Tensor) -> torch.Tensor:
+    """Mean L1 of the (object, goal) displacement [B, 2, 3] over the samples that have a
+    label (known [B] 0/1: pick-place data carries none)."""
+    err = (delta.float() - label).abs().sum((-1, -2))
+    return (err * known).sum() / known.sum().clamp(min=1)

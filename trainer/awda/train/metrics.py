@@ -48,6 +48,7 @@ def evaluate(
     was_training = model.training
     model.eval()
     losses, errors, errors_before, copied, point_err = [], [], [], [], []
+    grips, held, moved = [], [], []
     for batch in loader:
         batch = {k: v.to(device) for k, v in batch.items()}
         out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0, everything=True)
@@ -55,6 +56,11 @@ def evaluate(
         if "points" in out:
             _, dist = batch_point_loss(out["points"], batch, loss_cfg)
             point_err.append(dist[:, :-1].flatten().cpu())  # the demo frames'
+            t = batch["demo_attr"].shape[1]
+            grips.append((out["points"][:, :t, 3] > 0).flatten().cpu())
+            held.append((batch["demo_attr"][..., 0] > 0.5).flatten().cpu())
+            shift = select_head(out["delta"], batch["head"]) - batch["delta"]
+            moved.append(shift.abs().sum((-1, -2))[batch["delta_known"] > 0].cpu())
         copied.append((batch["demo_interaction"] - batch["interaction"]).norm(dim=-1).cpu())
         loss, _ = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], loss_cfg)
         losses.append(loss.item() * len(pred))
@@ -75,9 +81,14 @@ def evaluate(
     extra = {}
     if point_err:
         pe = torch.cat(point_err)
+        g, h, d = torch.cat(grips), torch.cat(held), torch.cat(moved)
         extra = {
             "demo_point_median_m": pe.median().item(),
             "demo_point_within_3cm": (pe < 0.03).float().mean().item(),
+            # "object in gripper" per demo frame: hits among held frames, false alarms
+            "demo_grip_recall": g[h].float().mean().item() if h.any() else float("nan"),
+            "demo_grip_false": g[~h].float().mean().item() if (~h).any() else float("nan"),
+            "delta_l1": d.mean().item() if len(d) else float("nan"),
         }
     return {
         "soft_dtw": sum(losses) / len(err),

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from awda.data import scene_points
 from awda.data.robosuite_tasks import PP_HELDOUT_TASKS, is_pick_place
 from awda.data.splits import ALL_HELDOUT_TASKS, HELDOUT_TASKS
 from awda.data.storage import CorruptTrajectoryError, Entry, Trajectory, TrajectoryStore
@@ -23,6 +24,7 @@ from awda.train.augment import augment_clip, fold_into_camera, resize, to_float,
 from awda.train.config import Config
 
 TASK_HEAD, TS_HEAD = 0, 1
+ScenePoints = dict[str, np.ndarray]  # "task/seed" -> [2, 3] (object, goal) start points
 MAX_REDRAWS = 5
 MAX_BAD_FILES = 20  # per loader process
 
@@ -108,8 +110,51 @@ class _Cache:
         return traj
 
 
+def project_np(xyz: np.ndarray, camera: np.ndarray) -> np.ndarray:
+    """Robot-frame xyz [K, 3] -> (u, v, w) [K, 3] (awda.model.waypoints.project, in numpy)."""
+    p = np.concatenate((xyz, np.ones((len(xyz), 1))), 1) @ camera.T
+    return np.concatenate((p[:, :2] / p[:, 2:3], p[:, 2:3]), 1)
+
+
+def scene_delta(
+    demo: Trajectory, target: Trajectory, camera: np.ndarray, points: ScenePoints
+) -> dict[str, torch.Tensor]:
+    """How far the object and the goal moved from the demo's scene to the target's, in the
+    sample's (u, v, w): "delta" [2, 3] and "delta_known" (0 where no label exists)."""
+    if demo is target:  # a TS self-pair: nothing moved
+        return {"delta": torch.zeros(2, 3), "delta_known": torch.tensor(1.0)}
+    then = points.get(scene_points.key(demo.task, demo.seed))
+    now = points.get(scene_points.key(target.task, target.seed))
+    if then is None or now is None:
+        return {"delta": torch.zeros(2, 3), "delta_known": torch.tensor(0.0)}
+    uvw = project_np(np.concatenate((then, now)).astype(np.float64), camera)
+    return {
+        "delta": torch.from_numpy((uvw[2:] - uvw[:2]).astype(np.float32)),
+        "delta_known": torch.tensor(1.0),
+    }
+
+
+def scene_labels(
+    store: TrajectoryStore, demo_store: TrajectoryStore | None, split: str
+) -> ScenePoints:
+    """Object and goal start points of the Meta-World expert variations of one split
+    (measured once, then read from the data root); none for other families."""
+    if demo_store is not None:  # another robot's demos: variations are not comparable
+        return {}
+    variations: dict[str, set[int]] = {}
+    for e in store.entries(split=split, origin="expert"):
+        if not is_pick_place(e.task):
+            variations.setdefault(e.task, set()).add(e.seed)
+    return scene_points.ensure(store.root, variations) if variations else {}
+
+
 def _sample(
-    demo: Trajectory, target: Trajectory, head: int, cfg: Config, rng: np.random.Generator | None
+    demo: Trajectory,
+    target: Trajectory,
+    head: int,
+    cfg: Config,
+    rng: np.random.Generator | None,
+    points: ScenePoints | None = None,
 ) -> dict[str, Any]:
     """One sample; rng None: no augmentation, middle-of-bracket frames."""
     m = cfg.model
@@ -144,6 +189,7 @@ def _sample(
         # the demo's own, for the copy-the-demo baseline of the offline metrics
         "demo_interaction": torch.from_numpy(interaction_point(demo)),
         **demo_labels(demo, idx),
+        **scene_delta(demo, target, camera, points or {}),
         "head": torch.tensor(head),
     }
 
@@ -181,6 +227,7 @@ class TrainPairs(torch.utils.data.Dataset):
         if not self.tasks:
             raise ValueError(f"{store.root}: no training task with demos of 2 variations")
         self.task_names = list(self.tasks)
+        self.points = scene_labels(store, demo_store, "train")
         self.bad = 0
 
     def __len__(self) -> int:
@@ -202,10 +249,11 @@ class TrainPairs(torch.utils.data.Dataset):
     def _draw(self, rng: np.random.Generator) -> dict[str, Any]:
         if self.synth and rng.random() < self.cfg.data.ts_fraction:
             traj = self.cache.get(self.synth[rng.integers(len(self.synth))])
-            return _sample(traj, traj, TS_HEAD, self.cfg, rng)
+            return _sample(traj, traj, TS_HEAD, self.cfg, rng, self.points)
         task = self.task_names[rng.integers(len(self.task_names))]
         demo, target = draw_pair(self.demos[task], self.tasks[task], rng)
-        return _sample(self.cache.get(demo), self.cache.get(target), TASK_HEAD, self.cfg, rng)
+        pair = self.cache.get(demo), self.cache.get(target)
+        return _sample(*pair, TASK_HEAD, self.cfg, rng, self.points)
 
     def summary(self) -> dict[str, Any]:
         """Data counts for the manifest."""
@@ -239,6 +287,7 @@ class FixedPairs(torch.utils.data.Dataset):
         demo_by_task = by_task if demo_store is None else _by_task(demo_store, split)
         tasks = _pairable(by_task, demo_by_task)
         rng = np.random.default_rng(seed)
+        self.points = scene_labels(store, demo_store, split) if tasks else {}
         self.pairs: list[tuple[Entry, Entry]] = []
         for i in range(count if tasks else 0):  # round robin over tasks: every task counts
             task = tasks[i % len(tasks)]
@@ -249,9 +298,8 @@ class FixedPairs(torch.utils.data.Dataset):
 
     def __getitem__(self, index: int) -> dict[str, Any]:
         demo, target = self.pairs[index]
-        return _sample(
-            self.demo_store.load(demo), self.store.load(target), TASK_HEAD, self.cfg, None
-        )
+        pair = self.demo_store.load(demo), self.store.load(target)
+        return _sample(*pair, TASK_HEAD, self.cfg, None, self.points)
 
 
 class StepBatches(torch.utils.data.Sampler):

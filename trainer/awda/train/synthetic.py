@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from awda.data import scene_points
 from awda.data.storage import ATTRIBUTE_NAMES, Trajectory, save_trajectory
 
 OFFSETS = np.array([[0.15, 0.0, 0.15], [-0.15, 0.1, 0.1], [0.0, 0.2, 0.2], [0.1, -0.1, 0.25]])
@@ -42,6 +43,14 @@ def _render(tcp: np.ndarray, obj: np.ndarray, colour: np.ndarray, size: int) -> 
         mask = (u - p[0] / p[2]) ** 2 + (v - p[1] / p[2]) ** 2 < radius**2
         img[mask] = col
     return img
+
+
+def scene_start(task: int, seed: int) -> np.ndarray:
+    """[2, 3] (object, goal) where variation `seed` of `task` starts (its privileged labels)."""
+    rng = np.random.default_rng([task, seed])
+    rng.uniform(size=3)  # the start tcp, drawn first in make_trajectory
+    obj = rng.uniform([-0.2, 0.55, 0.02], [0.2, 0.8, 0.02])
+    return np.stack((obj, obj + OFFSETS[task % len(OFFSETS)])).astype(np.float32)
 
 
 def make_trajectory(
@@ -96,13 +105,15 @@ def write_dataset(
 ) -> Path:
     """Write a small synthetic store: train/val expert trajectories per task, TS, eval."""
     root = Path(root)
+    starts = {}
     for task in range(tasks):
-        for i in range(train):
-            save_trajectory(make_trajectory(task, i, "train", size), root)
-        for i in range(val):
-            save_trajectory(make_trajectory(task, 1000 + i, "val", size), root)
+        for i in [*range(train), *range(1000, 1000 + val)]:
+            split = "train" if i < 1000 else "val"
+            save_trajectory(make_trajectory(task, i, split, size), root)
+            starts[scene_points.key(f"synthetic-{task}-v0", i)] = scene_start(task, i)
         for i in range(synth):
             save_trajectory(make_trajectory(task, 2000 + i, "train", size, origin="synth"), root)
     for i in range(2):  # an "eval" pool of one unseen task
         save_trajectory(make_trajectory(tasks, 3000 + i, "eval", size), root)
+    scene_points.write(root, starts)
     return root
