@@ -70,3 +70,21 @@ def test_copy_demo_runs_the_demos_path_on_the_model_episodes(pool, tmp_path) -> 
 def test_unknown_baseline_is_refused(pool, tmp_path) -> None:
     with pytest.raises(ValueError, match="unknown baseline"):
         _baseline(pool, tmp_path, "average", 0)
+
+
+def test_shift_demo_moves_the_demos_path_with_the_object(pool, tmp_path) -> None:
+    """The privileged bound: the demo's path moved by the object's displacement (the demo
+    presses a button, so it never grasps and the goal's shift is unused)."""
+    from awda.data.scene_points import measure
+    from awda.data.storage import TrajectoryStore, load_trajectory
+
+    _baseline(pool, tmp_path, "shift-demo", 3)
+    (row,) = [json.loads(line) for line in (tmp_path / "episodes.jsonl").open()]
+    assert row["mode"] == "shift-demo", row
+    assert row["failure"] not in ("bridge_error", "runtime_crash", "runtime_hang"), row
+    demo = load_trajectory(TrajectoryStore(pool).entries(split="eval")[0].path)
+    then = measure(TASK, [demo.seed])[f"{TASK}/{demo.seed}"][0]
+    now = measure(TASK, [row["variation"]])[f"{TASK}/{row['variation']}"][0]
+    final = np.array(row["plan"][-1]["position"])
+    assert np.linalg.norm(now - then) > 0.02  # the variations differ
+    assert np.linalg.norm(final - (demo.tcp[-1] + now - then)) < 0.03

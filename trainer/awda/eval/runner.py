@@ -102,11 +102,14 @@ class EpisodeRunner:
 
             # oracle: the episode's own expert; copy-demo: the demo's recorded path, as
             # if the new scene were the demo's (the trivial policy every model must beat);
-            # shift-demo: that path moved by where the object is now (privileged: the
-            # simulator's object positions, the bound of a "find the object" correction)
+            # shift-demo: that path moved with the object and the goal (privileged: the
+            # simulator's positions; the bound of the displacement head's correction)
             source = ref if self.s.mode == "oracle" else demo_reference(spec.demo_path)
             if self.s.mode == "shift-demo":
-                source = shifted_reference(source, scene, spec.demo_path, ref.object_start)
+                if ref.goal is None:
+                    raise ValueError("shift-demo needs the goal's position (Meta-World only)")
+                now = (ref.object_start, ref.goal)
+                source = shifted_reference(source, scene, spec.demo_path, now)
             oracle = fit_oracle(source, scene.camera_matrix, iters=self.s.oracle_iters)
             plan = wire.waypoints(oracle.xyz, oracle.bits)
         else:
@@ -180,15 +183,23 @@ def demo_reference(path: str | None):  # noqa: ANN201 - awda.eval.expert.Referen
     )
 
 
-def shifted_reference(demo, scene, path: str, object_now):  # noqa: ANN001, ANN201
-    """The demo's path moved by the object's displacement from the demo's scene to this one."""
+def shifted_reference(demo, scene, path: str, now: tuple):  # noqa: ANN001, ANN201
+    """The demo's path moved by how far the object (until the demo grasps) and the goal
+    (from then on) moved from the demo's scene to this one; `now` = (object, goal)."""
     from dataclasses import replace
 
+    import numpy as np
+
+    from awda.data.scene_points import GOAL, OBJECT
     from awda.data.storage import load_trajectory
 
-    seed = load_trajectory(path).seed
-    object_then = scene.reset(seed)[4:7]
-    return replace(demo, tcp=demo.tcp + (object_now - object_then)[None, :])
+    obs = scene.reset(load_trajectory(path).seed)
+    on = np.flatnonzero(demo.attributes[:, 0])
+    grasp = on[0] if len(on) else demo.num_steps
+    tcp = demo.tcp.copy()
+    tcp[:grasp] += now[0] - obs[OBJECT]
+    tcp[grasp:] += now[1] - obs[GOAL]
+    return replace(demo, tcp=tcp)
 
 
 def _title(row: dict[str, Any]) -> str:
