@@ -63,3 +63,18 @@ def test_delta_loss_counts_only_labelled_samples() -> None:
     assert delta_loss(pred, label, torch.tensor([1.0, 0.0])) == 0
     assert delta_loss(pred, label, torch.tensor([1.0, 1.0])) == pytest.approx(3.0)
     assert delta_loss(pred, label, torch.tensor([0.0, 0.0])) == 0
+
+
+def test_points_are_read_after_the_kinematics_not_from_a_stale_reset() -> None:
+    """window-open's reset observation reports its handle where the last forward pass left
+    it; the measured point is the settled one (the next step's observation)."""
+    pytest.importorskip("metaworld")
+    from awda.sim.env import make_env, reset_variation
+
+    env = make_env("window-open-v3", 0)
+    got = scene_points.measure("window-open-v3", [5])["window-open-v3/5"]
+    stale = reset_variation(env, 5)[scene_points.OBJECT]
+    after, *_ = env.step(np.zeros(4, np.float32))
+    np.testing.assert_allclose(got[0], after[scene_points.OBJECT], atol=2e-3)
+    assert np.abs(stale - got[0]).max() > 0.02  # the bug this guards against
+    env.close()

@@ -48,6 +48,19 @@ def write(root: str | Path, points: dict[str, np.ndarray]) -> None:
     os.replace(tmp, root / FILE)
 
 
+def settled(env) -> np.ndarray:  # noqa: ANN001 - a Meta-World env
+    """[2, 3] (object, goal) of the env's current state. A reset's own observation can be
+    stale: six tasks (dial-turn, drawer-open, faucet-open, lever-pull, window-close,
+    window-open) read their object from sites that are only updated by the next forward
+    pass, off by up to 20 cm (measured). So run the kinematics, then read."""
+    import mujoco
+
+    u = env.unwrapped
+    mujoco.mj_forward(u.model, u.data)
+    obs = u._get_obs()
+    return np.stack((obs[OBJECT], obs[GOAL])).astype(np.float32)
+
+
 def measure(task: str, seeds: list[int]) -> dict[str, np.ndarray]:
     """Reset `task` to each seed and read where its object and goal start."""
     from awda.sim.env import make_env, reset_variation
@@ -56,8 +69,8 @@ def measure(task: str, seeds: list[int]) -> dict[str, np.ndarray]:
     try:
         out = {}
         for seed in seeds:
-            obs = reset_variation(env, seed)
-            out[key(task, seed)] = np.stack((obs[OBJECT], obs[GOAL])).astype(np.float32)
+            reset_variation(env, seed)
+            out[key(task, seed)] = settled(env)
         return out
     finally:
         env.close()

@@ -18,7 +18,6 @@ class Reference:
     attributes: np.ndarray  # [S, 1] uint8
     success: bool
     object_start: np.ndarray  # [3] first object position (obs[4:7])
-    goal: np.ndarray | None = None  # [3] the goal (obs[36:39]); None where unknown
 
     @property
     def num_steps(self) -> int:
@@ -63,5 +62,4 @@ def expert_reference(scene: Scene, task: str, seed: int, steps_after_success: in
         attributes=attr[:, None].astype(np.uint8),
         success=bool(arrays["success"].any()),
         object_start=np.asarray(obs0[4:7], float),
-        goal=np.asarray(obs0[36:39], float),
     )

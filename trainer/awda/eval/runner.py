@@ -106,10 +106,11 @@ class EpisodeRunner:
             # simulator's positions; the bound of the displacement head's correction)
             source = ref if self.s.mode == "oracle" else demo_reference(spec.demo_path)
             if self.s.mode == "shift-demo":
-                if ref.goal is None:
-                    raise ValueError("shift-demo needs the goal's position (Meta-World only)")
-                now = (ref.object_start, ref.goal)
-                source = shifted_reference(source, scene, spec.demo_path, now)
+                from awda.sim.env import Scene
+
+                if not isinstance(scene, Scene):
+                    raise ValueError("shift-demo reads Meta-World's object and goal only")
+                source = shifted_reference(source, scene, spec.demo_path, spec.variation)
             oracle = fit_oracle(source, scene.camera_matrix, iters=self.s.oracle_iters)
             plan = wire.waypoints(oracle.xyz, oracle.bits)
         else:
@@ -183,22 +184,25 @@ def demo_reference(path: str | None):  # noqa: ANN201 - awda.eval.expert.Referen
     )
 
 
-def shifted_reference(demo, scene, path: str, now: tuple):  # noqa: ANN001, ANN201
+def shifted_reference(demo, scene, path: str, variation: int):  # noqa: ANN001, ANN201
     """The demo's path moved by how far the object (until the demo grasps) and the goal
-    (from then on) moved from the demo's scene to this one; `now` = (object, goal)."""
+    (from then on) moved from the demo's scene to variation `variation`'s."""
     from dataclasses import replace
 
     import numpy as np
 
-    from awda.data.scene_points import GOAL, OBJECT
+    from awda.data.scene_points import settled
     from awda.data.storage import load_trajectory
 
-    obs = scene.reset(load_trajectory(path).seed)
+    scene.reset(variation)
+    now = settled(scene.env)
+    scene.reset(load_trajectory(path).seed)  # the episode resets its own variation after
+    moved = now - settled(scene.env)
     on = np.flatnonzero(demo.attributes[:, 0])
     grasp = on[0] if len(on) else demo.num_steps
     tcp = demo.tcp.copy()
-    tcp[:grasp] += now[0] - obs[OBJECT]
-    tcp[grasp:] += now[1] - obs[GOAL]
+    tcp[:grasp] += moved[0]
+    tcp[grasp:] += moved[1]
     return replace(demo, tcp=tcp)
 
 
