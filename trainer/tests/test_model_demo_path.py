@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import torch
 
@@ -110,6 +112,8 @@ def test_demo_path_model_exports_and_matches_onnxruntime(tmp_path) -> None:
     )
     report = export_onnx(net, tmp_path / "m.onnx", manifest)
     assert report["max_abs_error"] < 1e-4
+    moved = WaypointNet(replace(CFG, displacement="moved")).eval()
+    assert export_onnx(moved, tmp_path / "moved.onnx", manifest)["max_abs_error"] < 1e-4
 
 
 def test_waypoints_move_with_the_object_before_the_grasp_and_with_the_goal_after() -> None:
@@ -132,3 +136,25 @@ def test_waypoints_move_with_the_object_before_the_grasp_and_with_the_goal_after
         held = 1.0 if logit > 0 else 0.0
         torch.testing.assert_close(plan[..., 3], torch.full_like(plan[..., 3], LABEL_SCALE * held))
         assert delta.shape == (1, 2, 2, 3)
+
+
+def test_moved_head_finds_what_moved_and_the_plan_follows_it() -> None:
+    """displacement "moved": four dense points (object then/now, goal then/now); the
+    exported plan shifts by their difference, and the graph still exports."""
+    from awda.model.demo_path import displacement
+
+    cfg = replace(CFG, displacement="moved")
+    net = WaypointNet(cfg).eval()
+    net.init_depth(1.5)
+    demo, obs = torch.rand(2, 4, 32, 32, 3), torch.rand(2, 32, 32, 3)
+    out = net(demo, obs, everything=True)
+    assert out["scene"].shape == (2, 4, 3) and out["delta"].shape == (2, 2, 2, 3)
+    torch.testing.assert_close(out["delta"][:, 0], displacement(out["scene"]))
+    assert (out["scene"][..., :2].abs() <= 1).all()  # soft-argmax stays in the image
+    heads = net.frame_heads(torch.cat((demo, obs[:, None]), 1))
+    torch.testing.assert_close(heads["scene"], out["scene"])
+    assert net.readout.delta is None
+    scene = torch.tensor([[[0.0, 0.0, 1.0], [0.2, 0.1, 1.1], [0.5, 0.5, 2.0], [0.5, 0.4, 2.0]]])
+    torch.testing.assert_close(
+        displacement(scene), torch.tensor([[[0.2, 0.1, 0.1], [0.0, -0.1, 0.0]]])
+    )

@@ -154,6 +154,8 @@ def test_frames_first_phase_then_the_plan_with_its_displacement_labels(
         "log_every=2",
         "frames_first_minutes=0.05",
         "loss.delta_weight=2",
+        "model.displacement=moved",
+        "loss.scene_weight=1",
     ]
     train(load_config("quick", over).resolved(), tmp_path / "run")
     rows = _rows(tmp_path / "run" / "train.csv")
@@ -162,8 +164,12 @@ def test_frames_first_phase_then_the_plan_with_its_displacement_labels(
     assert first and later and rows.index(later[0]) == len(first)  # one switch, in order
     assert all(r["delta_l1"] == "nan" for r in first)
     assert all(0 <= float(r["delta_l1"]) < 5 and float(r["point_err_m"]) < 2 for r in later)
+    # the synthetic store labels its objects: MovedHead is supervised in both phases
+    scene = [float(r["scene_l1_m"]) for r in rows]
+    assert all(0 < x < 10 for x in scene) and min(scene[-5:]) < max(scene[:5]), scene
     val = _rows(tmp_path / "run" / "val.csv")[-1]
     assert 0 <= float(val["delta_l1"]) < 5 and 0 <= float(val["demo_grip_recall"]) <= 1
+    assert 0 <= float(val["object_now_median_m"]) < 2
     paper = [f"data.root={data}", "frames_first_minutes=1"]
     with pytest.raises(ValueError, match="frame head"):
         train(load_config("quick", paper).resolved(), tmp_path / "bad")

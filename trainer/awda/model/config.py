@@ -30,6 +30,10 @@ class ModelConfig:
     # "paper": spatial softmax + MLP on o1's tokens; "demo_path": the tool's path read
     # from the demo frames, mixed per waypoint and corrected from o1 (model/demo_path.py).
     readout: str = "paper"
+    # demo_path only: how the object's and goal's displacement demo -> o1 is found. "mlp":
+    # regressed from o1's attended tokens; "moved": soft-argmax heatmaps over demo frame 0,
+    # o1 and their difference (model/demo_path.py `MovedHead`).
+    displacement: str = "mlp"
     # Fixed (not data-derived) so held-out tasks can never leak into them.
     mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])
     std: list[float] = field(default_factory=lambda: [0.229, 0.224, 0.225])

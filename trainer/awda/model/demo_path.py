@@ -56,6 +56,44 @@ class FramePointHead(nn.Module):
         return torch.cat((uv, w, grip), 1)
 
 
+class MovedHead(nn.Module):
+    """Demo frame 0 and o1 (fine and coarse maps of each, and their difference) -> where the
+    object and the goal were and are: [N, 4, 3] (u, v, w) of object then, object now, goal
+    then, goal now. Dense and translation-equivariant: each point is a soft-argmax over the
+    stride-8 map, so "what moved between the two scenes" is a local cue, not a regression."""
+
+    POINTS = 4
+
+    def __init__(self, fine: int, coarse: int, height: int, width: int) -> None:
+        super().__init__()
+        self.net = nn.Sequential(
+            nn.Conv2d(3 * fine + 2 * coarse, 64, 1),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(64, 64, 3, 1, 1),
+            nn.ReLU(inplace=True),
+            nn.Conv2d(64, 2 * self.POINTS, 3, 1, 1),  # heatmap logits, depths
+        )
+        self.up = nn.Upsample(size=(height, width), mode="nearest")
+        self.register_buffer("grid", cell_centres(height, width), persistent=False)
+        self.register_buffer("depth0", torch.zeros(()), persistent=True)
+
+    def forward(
+        self, fine0: torch.Tensor, coarse0: torch.Tensor, fine1: torch.Tensor, coarse1: torch.Tensor
+    ) -> torch.Tensor:
+        """Maps of demo frame 0 (fine0 [N, Cf, h, w], coarse0 [N, Cc, h', w']) and of o1."""
+        x = torch.cat((fine0, self.up(coarse0), fine1, self.up(coarse1), fine1 - fine0), 1)
+        out = self.net(x).float().flatten(2)  # [N, 8, hw]
+        p = torch.softmax(out[:, : self.POINTS], dim=2)
+        uv = p @ self.grid  # [N, 4, 2]
+        w = (p * out[:, self.POINTS :]).sum(2, keepdim=True) + self.depth0  # [N, 4, 1]
+        return torch.cat((uv, w), 2)
+
+
+def displacement(scene: torch.Tensor) -> torch.Tensor:
+    """[N, 4, 3] (object then, now, goal then, now) -> [N, 2, 3] (object, goal) moves."""
+    return scene[:, 1::2] - scene[:, 0::2]
+
+
 def pointer_prior(frames: int, sharpness: float = 0.08) -> torch.Tensor:
     """[15, T] logits: waypoint i of an n-set starts on the frame at fraction i / n."""
     targets = torch.cat([torch.arange(1, b - a + 1) / (b - a) for a, b in SETS])
@@ -75,7 +113,10 @@ class DemoPathReadout(nn.Module):
         heads: int,
         frames: int,
         attributes: int,
+        moved: bool = False,
     ) -> None:
+        """`moved`: the displacement comes from `MovedHead` (passed to forward); otherwise
+        an MLP on o1's tokens predicts it."""
         super().__init__()
         self.heads, self.frames, self.attributes = heads, frames, attributes
         waypoints = SETS[-1][1]
@@ -84,25 +125,35 @@ class DemoPathReadout(nn.Module):
         )
         self.pointer = WaypointReadout(channels, side, side, hidden, dropout, heads, waypoints, 0)
         # (object, goal) displacement, each (du, dv, dw): a 2-"waypoint" readout
-        self.delta = WaypointReadout(channels, side, side, hidden, dropout, heads, 2, 0)
+        self.delta = (
+            None if moved else WaypointReadout(channels, side, side, hidden, dropout, heads, 2, 0)
+        )
         self.pointer.mlp[-1] = nn.Linear(hidden, heads * waypoints * frames)
         self.pointer.shape = (heads, waypoints, frames)
+        last = [self.correction.mlp[-1], self.pointer.mlp[-1]]
+        last += [self.delta.mlp[-1]] if self.delta is not None else []
         with torch.no_grad():  # start as "copy the demo's path": no correction, prior pointer
-            for layer in (self.correction.mlp[-1], self.pointer.mlp[-1], self.delta.mlp[-1]):
+            for layer in last:
                 layer.weight.mul_(0.01)
                 layer.bias.zero_()
             self.pointer.mlp[-1].bias.copy_(pointer_prior(frames).repeat(heads, 1).flatten())
 
     def forward(
-        self, points: torch.Tensor, tokens: torch.Tensor
+        self, points: torch.Tensor, tokens: torch.Tensor, moved: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """points [B, T, 4] (u, v, w, grip logit) of the demo frames, tokens [B, h*w, C] ->
-        (plan [B, heads, 15, 3 + k], displacement [B, heads, 2, 3] of object and goal)."""
+        """points [B, T, 4] (u, v, w, grip logit) of the demo frames, tokens [B, h*w, C],
+        moved [B, 2, 3] (with `MovedHead`) -> (plan [B, heads, 15, 3 + k], displacement
+        [B, heads, 2, 3] of object and goal)."""
         alpha = torch.softmax(self.pointer(tokens).float(), dim=-1)  # [B, heads, 15, T]
         held = torch.sigmoid(points[..., 3:4])
         path = torch.cat((points[..., :3], held), -1)  # [B, T, 4]
         copied = torch.einsum("bhwt,btd->bhwd", alpha, path)  # [B, heads, 15, 4]
-        delta = self.delta(tokens).float()  # [B, heads, 2, 3]
+        if self.delta is not None:
+            delta = self.delta(tokens).float()  # [B, heads, 2, 3]
+        elif moved is not None:
+            delta = moved.float().unsqueeze(1).expand(-1, self.heads, -1, -1)
+        else:
+            raise ValueError("this readout takes the displacement from MovedHead")
         gate = copied[..., 3:4]  # held: follow the goal; not yet: follow the object
         moved = copied[..., :3] + (1 - gate) * delta[:, :, :1] + gate * delta[:, :, 1:]
         attr = (LABEL_SCALE * gate).expand(-1, -1, -1, self.attributes)

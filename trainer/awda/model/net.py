@@ -7,11 +7,12 @@ from torch import nn
 
 from awda.model.attention import NonLocalBlock, frame_causal_mask, sinusoidal_encoding
 from awda.model.config import ModelConfig
-from awda.model.demo_path import DemoPathReadout, FramePointHead
+from awda.model.demo_path import DemoPathReadout, FramePointHead, MovedHead, displacement
 from awda.model.readout import WaypointReadout
 from awda.model.trunks import build_trunk
 
 READOUTS = ("paper", "demo_path")
+DISPLACEMENTS = ("mlp", "moved")
 
 
 class WaypointNet(nn.Module):
@@ -41,11 +42,18 @@ class WaypointNet(nn.Module):
             for _ in range(cfg.attn_layers)
         )
         self.points: FramePointHead | None = None
+        self.moved: MovedHead | None = None
         if cfg.readout == "demo_path":
-            fine = 2 * side
+            if cfg.displacement not in DISPLACEMENTS:
+                raise ValueError(
+                    f"unknown displacement {cfg.displacement!r} ({', '.join(DISPLACEMENTS)})"
+                )
+            fine, moved = 2 * side, cfg.displacement == "moved"
             self.points = FramePointHead(self.trunk.fine_channels, c, fine, fine)
+            if moved:
+                self.moved = MovedHead(self.trunk.fine_channels, c, fine, fine)
             self.readout: nn.Module = DemoPathReadout(
-                c, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.frames, cfg.attributes
+                c, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.frames, cfg.attributes, moved
             )
         else:
             self.readout = WaypointReadout(
@@ -63,7 +71,8 @@ class WaypointNet(nn.Module):
     def forward_all(self, demo: torch.Tensor, obs: torch.Tensor) -> dict[str, torch.Tensor]:
         """{"plan": [B, heads, 15, 3 + k]} and, for the demo-path readout, "points":
         [B, T + 1, 4] (u, v, w, grip logit) of the tool in every frame, o1 last, and "delta":
-        [B, heads, 2, 3], the object's and the goal's (u, v, w) displacement demo -> o1."""
+        [B, heads, 2, 3], the object's and the goal's (u, v, w) displacement demo -> o1;
+        with `MovedHead`, "scene" [B, 4, 3]: object then, now, goal then, now (u, v, w)."""
         b, t = demo.shape[:2]
         frames = torch.cat((demo, obs.unsqueeze(1)), 1)  # [B, T + 1, H, W, 3], o1 last
         x = (frames.flatten(0, 1).permute(0, 3, 1, 2) - self.mean) / self.std
@@ -79,25 +88,39 @@ class WaypointNet(nn.Module):
         o1 = tokens[:, -self.tokens_per_frame :]  # only o1's map is read out
         if self.points is None:
             return {"plan": self.readout(o1)}
-        points = self.points(fine, x).view(b, t + 1, 4)
-        plan, delta = self.readout(points[:, :t], o1)
-        return {"plan": plan, "points": points, "delta": delta}
+        heads = self._frame_heads(fine, x, b, t + 1)
+        moved = displacement(heads["scene"]) if "scene" in heads else None
+        plan, delta = self.readout(heads["points"][:, :t], o1, moved)
+        return {"plan": plan, "delta": delta, **heads}
 
-    def frame_points(self, frames: torch.Tensor) -> torch.Tensor:
-        """[B, N, H, W, 3] in [0, 1] -> [B, N, 4] (u, v, w, grip logit): the frame head
-        alone, no attention (the frames-first phase of training)."""
+    def _frame_heads(
+        self, fine: torch.Tensor, x: torch.Tensor, b: int, n: int
+    ) -> dict[str, torch.Tensor]:
+        """The per-frame heads on the trunk maps of n frames per sample (first = demo frame
+        0, last = o1): "points" [B, n, 4] and, with `MovedHead`, "scene" [B, 4, 3]."""
+        out = {"points": self.points(fine, x).view(b, n, 4)}
+        if self.moved is not None:
+            f, c = fine.view(b, n, *fine.shape[1:]), x.view(b, n, *x.shape[1:])
+            out["scene"] = self.moved(f[:, 0], c[:, 0], f[:, -1], c[:, -1])
+        return out
+
+    def frame_heads(self, frames: torch.Tensor) -> dict[str, torch.Tensor]:
+        """[B, N, H, W, 3] in [0, 1] -> the frame heads alone, no attention (the
+        frames-first phase of training): see `_frame_heads`."""
         if self.points is None:
-            raise ValueError("frame_points needs the demo_path readout")
+            raise ValueError("frame_heads needs the demo_path readout")
         b, n = frames.shape[:2]
         x = (frames.flatten(0, 1).permute(0, 3, 1, 2) - self.mean) / self.std
         fine, x = self.trunk.pyramid(x)
-        return self.points(fine, x).view(b, n, 4)
+        return self._frame_heads(fine, x, b, n)
 
     def init_depth(self, depth: float) -> None:
         """Start the depth outputs at a typical camera depth, so early back-projections
         land in the scene."""
         if self.points is not None:
             self.points.depth0.fill_(depth)
+        if self.moved is not None:
+            self.moved.depth0.fill_(depth)
         else:
             self.readout.init_depth(depth)
 

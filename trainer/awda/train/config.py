@@ -81,6 +81,9 @@ class LossConfig:
     # Demo-path readout only: weight of the object's and goal's displacement (L1 in
     # (u, v, w); privileged labels: data/scene_points.py). 0: learnt from soft-DTW alone.
     delta_weight: float = 0.0
+    # model.displacement "moved" only: weight of its four points' L1 (metres) against the
+    # recorded object and goal positions in demo frame 0 and o1.
+    scene_weight: float = 0.0
 
 
 @dataclass

@@ -11,6 +11,7 @@ from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
 from awda.data.storage import TrajectoryStore
+from awda.model.demo_path import displacement
 from awda.model.net import WaypointNet, count_parameters, select_head
 from awda.model.waypoints import project
 from awda.train import ddp
@@ -18,7 +19,7 @@ from awda.train.adm import asymmetric_demo_mixup
 from awda.train.checkpoint import load_latest, save_checkpoint
 from awda.train.config import Config, save_config
 from awda.train.logs import RunLogger
-from awda.train.loss import batch_point_loss, delta_loss, waypoint_loss
+from awda.train.loss import batch_point_loss, delta_loss, scene_loss, waypoint_loss
 from awda.train.metrics import evaluate
 from awda.train.samples import FixedPairs, StepBatches, TrainPairs, open_stores
 
@@ -64,7 +65,19 @@ def step_loss(
         )
         extras["delta_l1"] = moved.item()
         loss = loss + cfg.loss.delta_weight * moved
+    if "scene" in out:
+        aux, extras["scene_l1_m"] = _scene_term(out["scene"], batch, cfg)
+        loss = loss + aux
     return loss, sets, extras
+
+
+def _scene_term(
+    scene: torch.Tensor, batch: dict[str, torch.Tensor], cfg: Config
+) -> tuple[torch.Tensor, float]:
+    """MovedHead's supervision: its points (metres) and the displacement they imply."""
+    at = scene_loss(scene, batch["camera"], batch["scene_xyz"], batch["scene_known"])
+    moved = delta_loss(displacement(scene), batch["delta"], batch["delta_known"])
+    return cfg.loss.scene_weight * at + cfg.loss.delta_weight * moved, at.item()
 
 
 def frames_loss(
@@ -74,11 +87,15 @@ def frames_loss(
     o1, supervised by the recorded tool points and grip (no attention, no plan)."""
     frames = torch.cat((batch["demo"], batch["obs"].unsqueeze(1)), 1).float() / 255.0
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
-        points = model.frame_points(frames)
-    loss, dist = batch_point_loss(points, batch, cfg.loss)
+        heads = model.frame_heads(frames)
+    loss, dist = batch_point_loss(heads["points"], batch, cfg.loss)
     nan = float("nan")  # no plan in this phase; the same keys keep the log's columns
     extras = {"sdtw": nan, "point_loss": loss.item(), "point_err_m": dist.mean().item()}
-    return loss, torch.full((5,), nan), {**extras, "delta_l1": nan}
+    extras["delta_l1"] = nan
+    if "scene" in heads:
+        aux, extras["scene_l1_m"] = _scene_term(heads["scene"], batch, cfg)
+        loss = loss + aux
+    return loss, torch.full((5,), nan), extras
 
 
 def _own_generator(cfg: Config) -> torch.Generator:

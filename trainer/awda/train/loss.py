@@ -83,3 +83,12 @@ def delta_loss(delta: torch.Tensor, label: torch.Tensor, known: torch.Tensor) ->
     label (known [B] 0/1: pick-place data carries none)."""
     err = (delta.float() - label).abs().sum((-1, -2))
     return (err * known).sum() / known.sum().clamp(min=1)
+
+
+def scene_loss(
+    scene: torch.Tensor, camera: torch.Tensor, label: torch.Tensor, known: torch.Tensor
+) -> torch.Tensor:
+    """Mean L1 (metres) of MovedHead's four points [B, 4, 3] (u, v, w) against the
+    recorded object and goal positions [B, 4, 3] over the labelled samples (known [B])."""
+    err = (back_project(scene.float(), camera) - label).abs().sum((-1, -2))
+    return (err * known).sum() / known.sum().clamp(min=1)

@@ -7,7 +7,7 @@ from pathlib import Path
 import torch
 
 from awda.model.net import WaypointNet, select_head
-from awda.model.waypoints import SETS
+from awda.model.waypoints import SETS, back_project
 from awda.train.config import LossConfig
 from awda.train.loss import batch_point_loss, to_robot_frame, waypoint_loss
 
@@ -48,7 +48,7 @@ def evaluate(
     was_training = model.training
     model.eval()
     losses, errors, errors_before, copied, point_err = [], [], [], [], []
-    grips, held, moved = [], [], []
+    grips, held, moved, scene = [], [], [], []
     for batch in loader:
         batch = {k: v.to(device) for k, v in batch.items()}
         out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0, everything=True)
@@ -61,6 +61,10 @@ def evaluate(
             held.append((batch["demo_attr"][..., 0] > 0.5).flatten().cpu())
             shift = select_head(out["delta"], batch["head"]) - batch["delta"]
             moved.append(shift.abs().sum((-1, -2))[batch["delta_known"] > 0].cpu())
+        if "scene" in out:  # the object's point in o1: the one the plan moves with
+            at = back_project(out["scene"][:, 1:2].float(), batch["camera"])[:, 0]
+            err = (at - batch["scene_xyz"][:, 1]).norm(dim=-1)
+            scene.append(err[batch["scene_known"] > 0].cpu())
         copied.append((batch["demo_interaction"] - batch["interaction"]).norm(dim=-1).cpu())
         loss, _ = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], loss_cfg)
         losses.append(loss.item() * len(pred))
@@ -90,6 +94,9 @@ def evaluate(
             "demo_grip_false": g[~h].float().mean().item() if (~h).any() else float("nan"),
             "delta_l1": d.mean().item() if len(d) else float("nan"),
         }
+        if scene:
+            at = torch.cat(scene)
+            extra["object_now_median_m"] = at.median().item() if len(at) else float("nan")
     return {
         "soft_dtw": sum(losses) / len(err),
         "within_10cm": (err < WITHIN).float().mean().item(),

@@ -120,17 +120,24 @@ def scene_delta(
     demo: Trajectory, target: Trajectory, camera: np.ndarray, points: ScenePoints
 ) -> dict[str, torch.Tensor]:
     """How far the object and the goal moved from the demo's scene to the target's, in the
-    sample's (u, v, w): "delta" [2, 3] and "delta_known" (0 where no label exists)."""
-    if demo is target:  # a TS self-pair: nothing moved
-        return {"delta": torch.zeros(2, 3), "delta_known": torch.tensor(1.0)}
+    sample's (u, v, w): "delta" [2, 3] and "delta_known" (0 where no label exists); and
+    where they were and are, "scene_xyz" [4, 3] (object then, now, goal then, now) with
+    "scene_known"."""
     then = points.get(scene_points.key(demo.task, demo.seed))
     now = points.get(scene_points.key(target.task, target.seed))
     if then is None or now is None:
-        return {"delta": torch.zeros(2, 3), "delta_known": torch.tensor(0.0)}
+        zero = torch.zeros(2, 3)
+        unknown = {"scene_xyz": torch.zeros(4, 3), "scene_known": torch.tensor(0.0)}
+        # a TS self-pair: nothing moved, wherever the objects are
+        return {"delta": zero, "delta_known": torch.tensor(float(demo is target)), **unknown}
     uvw = project_np(np.concatenate((then, now)).astype(np.float64), camera)
+    # object then, object now, goal then, goal now (MovedHead's order)
+    xyz = np.stack((then[0], now[0], then[1], now[1])).astype(np.float32)
     return {
         "delta": torch.from_numpy((uvw[2:] - uvw[:2]).astype(np.float32)),
         "delta_known": torch.tensor(1.0),
+        "scene_xyz": torch.from_numpy(xyz),
+        "scene_known": torch.tensor(1.0),
     }
 
 
