@@ -1,7 +1,9 @@
 # `make train`: the `hour` data set, then 60 minutes of training on 2 cores. The demo-path
 # readout (model/demo_path.py): the tool's path read out of the demo frames (supervised by
-# the recorded states), mixed per waypoint, corrected from o1. One crop/translate for demo
-# and o1, no flips, bf16 autocast. The paper's readout on this trunk: `cpu-paper`.
+# the recorded states), mixed per waypoint, moved by the object's / goal's displacement
+# and corrected from o1. The first 10 minutes train the frame head alone; "object in
+# gripper" is weighted up (held frames are ~13 % of all). One crop/translate for demo and
+# o1, no flips, bf16 autocast. The paper's readout on this trunk: `cpu-paper`.
 preset: cpu
 steps: 100000
 minutes: 60
@@ -9,6 +11,7 @@ batch_size: 30
 lr: 5.0e-4
 threads: 2
 bf16: true
+frames_first_minutes: 10
 adm_prob: 0.5  # half the samples clean: the frame head sees unblended frames too
 log_every: 10
 val_every: 250
@@ -20,6 +23,7 @@ model:
   image_size: 96
   frames: 10
   readout: demo_path
+  displacement: mlp
 augment:
   shared_geometry: true
   flip_h: 0.0
@@ -29,3 +33,7 @@ data:
   generate_preset: hour
   num_workers: 1
   val_samples: 60
+loss:
+  grip_weight: 1.0
+  grip_pos_weight: 3.0
+  delta_weight: 2.0

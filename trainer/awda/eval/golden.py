@@ -80,13 +80,17 @@ def make_golden(model: Path, task: str, oracle_task: str, work: Path) -> dict[st
         log=lambda _: None,
     )
     (oracle,) = [json.loads(line) for line in (work / "oracle" / "episodes.jsonl").open()]
+    from awda.eval.demo import REPO
+
+    # relative to the repository: the runtime's tests find the model from any clone
+    name = model.resolve().relative_to(REPO) if model.resolve().is_relative_to(REPO) else model
     about = {
-        "model": str(model),
+        "model": str(name),
         "model_sha256": hashlib.sha256(model.read_bytes()).hexdigest(),
         "inputs": f"eval-pool demos of {task}, bracket middles; scene = another variation",
         "episode": {k: row[k] for k in ("task", "variation", "demo_seed", "success", "steps")},
         "oracle": {k: oracle[k] for k in ("task", "variation", "success", "steps")},
-        "regenerate": f"awda golden --model {model} --task {task} --oracle-task {oracle_task}",
+        "regenerate": f"awda golden --model {name} --task {task} --oracle-task {oracle_task}",
     }
     trace = "[\n" + ",\n".join(json.dumps(r) for r in oracle["trace"]) + "\n]\n"
     return {
