@@ -12,7 +12,7 @@ import pytest
 
 CI = os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
 
-# What awda.sim.robosuite_env imports: robosuite is installed without its dependencies
+# What awda.families.pick_place.scene imports: robosuite is installed without its dependencies
 # (make setup), so `import robosuite` alone does not prove that these import.
 ROBOSUITE = (
     "robosuite",

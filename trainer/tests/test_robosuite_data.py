@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from optional import needs_robosuite
 
-from awda.data import robosuite_tasks as rt
 from awda.data import splits
 from awda.data.storage import TrajectoryStore
+from awda.families.pick_place import tasks as rt
 
 
 def _args(**kw) -> argparse.Namespace:

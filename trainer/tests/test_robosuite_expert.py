@@ -13,8 +13,8 @@ needs_robosuite()
 def test_expert_places_the_object_in_the_target_bin(robot: str) -> None:
     from awda.data import rollout
     from awda.data.mining import MiningParams, mine_object_in_gripper
-    from awda.data.robosuite_expert import PickPlaceExpert
-    from awda.sim.robosuite_env import PickPlaceScene
+    from awda.families.pick_place.expert import PickPlaceExpert
+    from awda.families.pick_place.scene import PickPlaceScene
 
     task = "pp-bread-bin1"
     with PickPlaceScene(robot, image_size=64, depth_size=0, task=task) as scene:
@@ -36,8 +36,8 @@ def test_panda_approach_clears_the_cereal_box() -> None:
     """Variation 1 puts the bread beside the 15 cm cereal box: an approach lower than
     `travel_height` knocked the box onto the bread and the fingers landed on it."""
     from awda.data import rollout
-    from awda.data.robosuite_expert import ROBOT_PARAMS, PickPlaceExpert
-    from awda.sim.robosuite_env import PickPlaceScene
+    from awda.families.pick_place.expert import ROBOT_PARAMS, PickPlaceExpert
+    from awda.families.pick_place.scene import PickPlaceScene
 
     task = "pp-bread-bin0"
     with PickPlaceScene("panda", image_size=32, depth_size=0, task=task) as scene:

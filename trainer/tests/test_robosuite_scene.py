@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from optional import needs_robosuite
 
-from awda.data import robosuite_tasks as rt
+from awda.families.pick_place import tasks as rt
 from awda.sim import camera as cam
 
 needs_robosuite()
@@ -24,7 +24,7 @@ def test_sixteen_tasks_and_the_heldout_pair() -> None:
 
 @pytest.fixture(scope="module")
 def scene():
-    from awda.sim.robosuite_env import PickPlaceScene
+    from awda.families.pick_place.scene import PickPlaceScene
 
     s = PickPlaceScene("panda", image_size=112, depth_size=64, task="pp-can-bin2")
     yield s

@@ -29,7 +29,6 @@ from awda.data.storage import (
 )
 
 if TYPE_CHECKING:  # the sim stack is imported inside workers only
-    from awda.data.rollout import Recording
     from awda.sim.env import Scene
 
 
@@ -116,17 +115,12 @@ def _expert_rollout(scene: Scene, task: str, seed: int, cfg: DataConfig) -> tupl
     from awda.data import rollout
 
     policy = ENV_POLICY_MAP[task]()
-
-    def stop(rec: Recording) -> bool:
-        hits = np.flatnonzero(rec.success)
-        return hits.size > 0 and rec.num_states - 1 >= hits[0] + cfg.steps_after_success
-
-    rec = rollout.run(scene, seed, lambda obs, _s: policy.get_action(obs), stop=stop)
-    hits = np.flatnonzero(rec.success)
-    if hits.size == 0:
+    ctrl = lambda obs, _s: policy.get_action(obs)  # noqa: E731
+    rec = rollout.run_expert(scene, seed, ctrl, cfg.steps_after_success)
+    hit = rollout.first_success(rec)
+    if hit is None:
         return None, {}
-    rec.truncate(min(rec.num_states, int(hits[0]) + cfg.steps_after_success + 1))
-    return rec, {"controller": type(policy).__name__, "first_success": int(hits[0])}
+    return rec, {"controller": type(policy).__name__, "first_success": hit}
 
 
 def synth_rollout(

@@ -48,9 +48,9 @@ def _allowed(task: str, split: str, origin: str) -> bool:
 def plan(args: argparse.Namespace, cfg: DataConfig) -> list[Job]:
     """The job list of a request (the same for every robot); raises SplitViolation."""
     from awda.data import generate as gen
-    from awda.data import robosuite_tasks as rt
     from awda.data.cli import _parts
     from awda.data.splits import SplitViolation
+    from awda.families.pick_place import tasks as rt
 
     jobs = []
     for split, origin, key in _parts(args):

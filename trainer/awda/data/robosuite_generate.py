@@ -21,8 +21,7 @@ from awda.data.config import DataConfig
 from awda.data.storage import Trajectory
 
 if TYPE_CHECKING:
-    from awda.data.rollout import Recording
-    from awda.sim.robosuite_env import PickPlaceScene
+    from awda.families.pick_place.scene import PickPlaceScene
 
 ROBOTS: tuple[str, ...] = ("sawyer", "panda")
 # TS targets (tool centre point, base frame): over both bins, from just above the bin
@@ -40,20 +39,14 @@ def robot_root(root: str | Path, robot: str) -> Path:
 
 def _expert_rollout(scene: PickPlaceScene, task: str, seed: int, cfg: DataConfig) -> tuple:
     from awda.data import rollout
-    from awda.data.robosuite_expert import ROBOT_PARAMS, PickPlaceExpert
+    from awda.families.pick_place.expert import ROBOT_PARAMS, PickPlaceExpert
 
     expert = PickPlaceExpert(task, ROBOT_PARAMS[scene.robot])
-
-    def stop(rec: Recording) -> bool:
-        hits = np.flatnonzero(rec.success)
-        return hits.size > 0 and rec.num_states - 1 >= hits[0] + cfg.steps_after_success
-
-    rec = rollout.run(scene, seed, expert, stop=stop)
-    hits = np.flatnonzero(rec.success)
-    if hits.size == 0:
+    rec = rollout.run_expert(scene, seed, expert, cfg.steps_after_success)
+    hit = rollout.first_success(rec)
+    if hit is None:
         return None, {"controller": "pick-place-expert", "last_phase": expert.phase_name}
-    rec.truncate(min(rec.num_states, int(hits[0]) + cfg.steps_after_success + 1))
-    return rec, {"controller": "pick-place-expert", "first_success": int(hits[0])}
+    return rec, {"controller": "pick-place-expert", "first_success": hit}
 
 
 def _synth_rollout(scene: PickPlaceScene, seed: int, cfg: DataConfig) -> tuple:
@@ -73,7 +66,7 @@ class RobosuiteWorker(generate.Worker):
         self.prov = {**self.prov, "packages": packages, "robot": robot}
 
     def _scene(self, task: str) -> PickPlaceScene:
-        from awda.sim.robosuite_env import PickPlaceScene
+        from awda.families.pick_place.scene import PickPlaceScene
 
         # one env serves all 16 tasks: a task only changes the goal, not the scene
         if self.scene is None:

@@ -83,6 +83,25 @@ def run(
     return rec
 
 
+def first_success(rec: Recording) -> int | None:
+    """The state index of the first success, or None."""
+    hits = np.flatnonzero(rec.success)
+    return int(hits[0]) if hits.size else None
+
+
+def run_expert(
+    scene: Scene, seed: int, controller: Controller, steps_after_success: int
+) -> Recording:
+    """`run` that stops `steps_after_success` states after the first success (or at the
+    step limit), so the last state is success + that many."""
+
+    def stop(rec: Recording) -> bool:
+        hit = first_success(rec)
+        return hit is not None and rec.num_states - 1 >= hit + steps_after_success
+
+    return run(scene, seed, controller, stop=stop)
+
+
 def frame_schedule(num_states: int, max_frames: int) -> np.ndarray:
     """Which states to store as frames: all if few, else `max_frames` evenly spaced
     (the first and last always included), so 10 brackets hold >= 3 frames each."""

@@ -7,7 +7,7 @@ trajectories. Every writer calls `check_allowed` before it rolls anything out.
 
 from __future__ import annotations
 
-from awda.data.robosuite_tasks import PP_HELDOUT_TASKS, PP_TASKS, PP_TRAIN_TASKS
+from awda.families.pick_place.tasks import PP_HELDOUT_TASKS, PP_TASKS, PP_TRAIN_TASKS
 
 ALL_TASKS: tuple[str, ...] = (
     "assembly-v3", "basketball-v3", "bin-picking-v3", "box-close-v3",

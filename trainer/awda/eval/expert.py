@@ -35,7 +35,7 @@ class Reference:
 
 def expert_reference(scene: Scene, task: str, seed: int, steps_after_success: int = 5) -> Reference:
     """Roll the task's scripted expert in variation `seed`; stop a few steps after success."""
-    from awda.data.robosuite_tasks import is_pick_place
+    from awda.families.pick_place.tasks import is_pick_place
 
     if is_pick_place(task):  # the robosuite pick-place family has its own expert
         from awda.eval.robosuite_reference import pick_place_reference
@@ -48,13 +48,9 @@ def expert_reference(scene: Scene, task: str, seed: int, steps_after_success: in
     from awda.data.mining import mine_object_in_gripper
 
     policy = ENV_POLICY_MAP[task]()
-
-    def stop(rec: rollout.Recording) -> bool:
-        hits = np.flatnonzero(rec.success)
-        return hits.size > 0 and rec.num_states - 1 >= hits[0] + steps_after_success
-
     obs0 = scene.reset(seed)
-    rec = rollout.run(scene, seed, lambda obs, _s: policy.get_action(obs), stop=stop)
+    ctrl = lambda obs, _s: policy.get_action(obs)  # noqa: E731
+    rec = rollout.run_expert(scene, seed, ctrl, steps_after_success)
     arrays = rec.arrays()
     attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], load_config().mining)
     return Reference(

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from awda.eval.expert import Reference
-from awda.sim.robosuite_env import PickPlaceScene
+from awda.families.pick_place.scene import PickPlaceScene
 
 
 def pick_place_reference(
@@ -17,16 +17,12 @@ def pick_place_reference(
     from awda.data.config import load_config
     from awda.data.mining import mine_object_in_gripper
     from awda.data.robosuite_cli import DEFAULT_CONFIG
-    from awda.data.robosuite_expert import ROBOT_PARAMS, PickPlaceExpert
+    from awda.families.pick_place.expert import ROBOT_PARAMS, PickPlaceExpert
 
     scene.task = task
     obs0 = scene.reset(seed)
-
-    def stop(rec: rollout.Recording) -> bool:
-        hits = np.flatnonzero(rec.success)
-        return hits.size > 0 and rec.num_states - 1 >= hits[0] + steps_after_success
-
-    rec = rollout.run(scene, seed, PickPlaceExpert(task, ROBOT_PARAMS[scene.robot]), stop=stop)
+    expert = PickPlaceExpert(task, ROBOT_PARAMS[scene.robot])
+    rec = rollout.run_expert(scene, seed, expert, steps_after_success)
     arrays = rec.arrays()
     mining = load_config(DEFAULT_CONFIG, "cpu").mining
     attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], mining)

@@ -61,12 +61,12 @@ class EpisodeRunner:
         self.scene = None
 
     def _scene(self, task: str):
-        from awda.data.robosuite_tasks import is_pick_place
+        from awda.families.pick_place.tasks import is_pick_place
         from awda.sim.env import Scene
 
         depth = self.profile.eye_in_hand.intrinsics.width
         if is_pick_place(task):  # one Panda scene serves every pick-place task
-            from awda.sim.robosuite_env import PickPlaceScene
+            from awda.families.pick_place.scene import PickPlaceScene
 
             if not isinstance(self.scene, PickPlaceScene):
                 self.close_scene()

@@ -12,8 +12,8 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
 
-from awda.data.robosuite_tasks import PP_HELDOUT_TASKS
 from awda.data.splits import TRAIN_PROBE_TASKS
+from awda.families.pick_place.tasks import PP_HELDOUT_TASKS
 from awda.link.manifest import write_atomic
 
 EASY = ("button-press-v3", "pick-place-wall-v3")

@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 
 from awda.sim import camera as cam
-from awda.sim.render import fast_renderer, render
+from awda.sim.render import fast_renderer, matrix_of, pose_camera, render
 
 if TYPE_CHECKING:
     from metaworld.sawyer_xyz_env import SawyerXYZEnv
@@ -64,7 +64,7 @@ class Scene:
         self.env = make_env(task, seed)
         self.model: mujoco.MjModel = self.env.unwrapped.model
         self.data: mujoco.MjData = self.env.unwrapped.data
-        self.cam_id = self._pose_third_person()
+        self.cam_id = pose_camera(self.model, THIRD_PERSON_SLOT, cam.THIRD_PERSON)
         self.eih_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, EYE_IN_HAND)
         self.image_size = image_size
         self.depth_size = depth_size
@@ -73,23 +73,7 @@ class Scene:
             fast_renderer(self.model, depth_size, depth_size, depth=True) if depth_size else None
         )
         mujoco.mj_forward(self.model, self.data)
-        self.camera_matrix = cam.camera_matrix(
-            self.data.cam_xpos[self.cam_id],
-            self.data.cam_xmat[self.cam_id],
-            float(self.model.cam_fovy[self.cam_id]),
-            image_size,
-            image_size,
-        )
-
-    def _pose_third_person(self) -> int:
-        cid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, THIRD_PERSON_SLOT)
-        spec = cam.THIRD_PERSON
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, spec.rotation().reshape(-1))
-        self.model.cam_pos[cid] = spec.position()
-        self.model.cam_quat[cid] = quat
-        self.model.cam_fovy[cid] = spec.fovy
-        return cid
+        self.camera_matrix = matrix_of(self.model, self.data, self.cam_id, image_size)
 
     def reset(self, seed: int) -> np.ndarray:
         """Start variation `seed`; returns the first observation."""

@@ -5,6 +5,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from awda.sim.camera import LookAtCamera, camera_matrix
+
 
 def fast_renderer(
     model: mujoco.MjModel, width: int, height: int, depth: bool = False
@@ -24,9 +26,36 @@ def fast_renderer(
     return r
 
 
-def render(renderer: mujoco.Renderer, data: mujoco.MjData, camera: int) -> np.ndarray:
-    """Render the current state from camera id `camera` (RGB uint8 or metric depth float32)."""
-    renderer.update_scene(data, camera=camera)
+def render(
+    renderer: mujoco.Renderer,
+    data: mujoco.MjData,
+    camera: int,
+    option: mujoco.MjvOption | None = None,
+) -> np.ndarray:
+    """Render the current state from camera id `camera` (RGB uint8 or metric depth float32);
+    `option` picks the geom groups shown (None: MuJoCo's default)."""
+    if option is None:
+        renderer.update_scene(data, camera=camera)
+    else:
+        renderer.update_scene(data, camera=camera, scene_option=option)
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
     renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
     return renderer.render().copy()
+
+
+def pose_camera(model: mujoco.MjModel, name: str, spec: LookAtCamera) -> int:
+    """Re-pose the existing world-fixed camera `name` to `spec`; returns its id."""
+    cid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, name)
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, spec.rotation().reshape(-1))
+    model.cam_pos[cid] = spec.position()
+    model.cam_quat[cid] = quat
+    model.cam_fovy[cid] = spec.fovy
+    return cid
+
+
+def matrix_of(model: mujoco.MjModel, data: mujoco.MjData, camera: int, size: int) -> np.ndarray:
+    """M (world frame) of camera id `camera` for a square `size` image, at the current state."""
+    return camera_matrix(
+        data.cam_xpos[camera], data.cam_xmat[camera], float(model.cam_fovy[camera]), size, size
+    )

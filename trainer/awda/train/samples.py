@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from awda.data.robosuite_tasks import PP_HELDOUT_TASKS, is_pick_place
 from awda.data.splits import ALL_HELDOUT_TASKS, HELDOUT_TASKS
 from awda.data.storage import CorruptTrajectoryError, Entry, Trajectory, TrajectoryStore
+from awda.families.pick_place.tasks import PP_HELDOUT_TASKS, is_pick_place
 from awda.train.augment import augment_clip, fold_into_camera, resize, to_float, to_uint8
 from awda.train.config import Config
 

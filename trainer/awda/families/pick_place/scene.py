@@ -1,6 +1,6 @@
 """robosuite pick-place scenes (Milk, Bread, Cereal, Can; four target bins) for one robot.
 
-The family of METHOD.md ("Pick-place family"): all four objects on the table in every
+The family of docs/METHOD.md ("Pick-place family"): all four objects on the table in every
 episode at random positions; a task is (object, bin); success is the target object
 released inside the target bin section. Sawyer scenes make the demonstrations, Panda
 scenes are where the model's plans are executed.
@@ -24,13 +24,12 @@ from types import SimpleNamespace
 import mujoco
 import numpy as np
 
+from awda.families.pick_place.camera import THIRD_PERSON
+from awda.families.pick_place.tasks import OBJECTS, parse_task
 from awda.sim import camera as cam
 from awda.sim.env import DepthView
-from awda.sim.render import fast_renderer
-from awda.sim.robosuite_camera import THIRD_PERSON
+from awda.sim.render import fast_renderer, matrix_of, pose_camera, render
 
-OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")  # robosuite's order
-NUM_BINS = 4
 PLACEMENT_MARGIN = (0.05, 0.08)  # object sampling box inset from bin 1's walls (x, y), m
 # Placements are redrawn (same seeded generator) until no two objects sit within the
 # footprint of the Panda's open hand around either (x, y half-sizes, m): its palm spans
@@ -197,20 +196,14 @@ class PickPlaceScene:
         self._gripper_group()
         self._mount_eye_in_hand()
         self.hold_orientation = self.eef_rotation()
-        self.cam_id = self._pose_third_person()
+        self.cam_id = pose_camera(self.model, THIRD_PERSON_SLOT, THIRD_PERSON)
         self.eih_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, EYE_IN_HAND)
         self._rgb = fast_renderer(self.model, image_size, image_size)
         self._depth = (
             fast_renderer(self.model, depth_size, depth_size, depth=True) if depth_size else None
         )
         mujoco.mj_forward(self.model, self.data)
-        m_world = cam.camera_matrix(
-            self.data.cam_xpos[self.cam_id],
-            self.data.cam_xmat[self.cam_id],
-            float(self.model.cam_fovy[self.cam_id]),
-            image_size,
-            image_size,
-        )
+        m_world = matrix_of(self.model, self.data, self.cam_id, image_size)
         self.camera_matrix = m_world @ self.base_to_world()
 
     def _ids(self) -> None:
@@ -234,15 +227,6 @@ class PickPlaceScene:
         if gid >= 0:
             self.model.geom_contype[gid] = 0
             self.model.geom_conaffinity[gid] = 0
-
-    def _pose_third_person(self) -> int:
-        cid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, THIRD_PERSON_SLOT)
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, THIRD_PERSON.rotation().reshape(-1))
-        self.model.cam_pos[cid] = THIRD_PERSON.position()
-        self.model.cam_quat[cid] = quat
-        self.model.cam_fovy[cid] = THIRD_PERSON.fovy
-        return cid
 
     # ---- frames -------------------------------------------------------------------
     def base_to_world(self) -> np.ndarray:
@@ -288,8 +272,6 @@ class PickPlaceScene:
         (zeros for the object while no task is set)."""
         obj = np.zeros(3)
         if self.task is not None:
-            from awda.data.robosuite_tasks import parse_task
-
             obj = self.object_position(parse_task(self.task)[0])
         return np.concatenate([self.tcp(), [self.gripper_opening()], obj])
 
@@ -329,15 +311,13 @@ class PickPlaceScene:
     def success(self) -> bool:
         if self.task is None:
             return False
-        from awda.data.robosuite_tasks import parse_task
-
         obj, index = parse_task(self.task)
         return self.in_bin(obj, index)
 
     # ---- cameras --------------------------------------------------------------------
     def rgb(self) -> np.ndarray:
         """Third-person RGB: uint8 [H, W, 3], upright, row 0 at the top."""
-        return self._render(self._rgb, self.cam_id, self._with_gripper)
+        return render(self._rgb, self.data, self.cam_id, self._with_gripper)
 
     def _mount_eye_in_hand(self) -> None:
         """Re-mount the wrist camera EYE_IN_HAND_HEIGHT straight above the tool centre
@@ -371,12 +351,6 @@ class PickPlaceScene:
             body = int(self.model.body_parentid[body])
         return False
 
-    def _render(self, renderer: mujoco.Renderer, camera: int, opt: mujoco.MjvOption) -> np.ndarray:
-        renderer.update_scene(self.data, camera=camera, scene_option=opt)
-        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-        return renderer.render().copy()
-
     def _gripper_group(self) -> None:
         """Move the gripper's visible geoms to their own render group, so the depth
         camera can leave them out while the third-person camera shows them."""
@@ -400,7 +374,7 @@ class PickPlaceScene:
         """
         if self._depth is None:
             raise RuntimeError("scene was created without a depth renderer (depth_size=0)")
-        d = self._render(self._depth, self.eih_id, self._no_gripper).astype(np.float32)
+        d = render(self._depth, self.data, self.eih_id, self._no_gripper).astype(np.float32)
         pos, rot = cam.opencv_pose(self.data.cam_xpos[self.eih_id], self.data.cam_xmat[self.eih_id])
         r_base = self.data.xmat[self.base_id].reshape(3, 3)
         fovy = float(self.model.cam_fovy[self.eih_id])

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from awda.data.robosuite_tasks import parse_task
-from awda.sim.robosuite_env import PickPlaceScene
+from awda.families.pick_place.scene import PickPlaceScene
+from awda.families.pick_place.tasks import parse_task
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ in the eval pool (`awda.data.splits.check_allowed` enforces it).
 
 from __future__ import annotations
 
-OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")
+OBJECTS: tuple[str, ...] = ("milk", "bread", "cereal", "can")  # robosuite's order
 NUM_BINS = 4
 PREFIX = "pp-"
 

@@ -1,0 +1,1 @@
+"""The pick-place family: robosuite's bins scene, Sawyer demonstrations, Panda execution."""
