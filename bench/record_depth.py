@@ -39,8 +39,8 @@ def record(
 ):
     from awda.eval import bridge
     from awda.eval.episodes import EpisodeSpec, resolve_tasks, variation_seed
-    from awda.eval.link import find_runtime
     from awda.eval.runner import EpisodeRunner, RunSettings
+    from awda.eval.runtime_process import find_runtime
 
     (task,) = resolve_tasks(task)
     variation = variation_seed(seed, episode)  # as `awda eval --seed SEED` numbers them

@@ -1,5 +1,5 @@
 # Meta-World data generation presets (awda data metaworld --preset NAME).
-# Keys: fields of awda.data.config.DataConfig; unset keys keep the code defaults.
+# Keys: fields of awda.data.config.GenerationConfig; unset keys keep the code defaults.
 presets:
   quick:  # CI and smoke tests: small images, few trajectories
     image_size: 64

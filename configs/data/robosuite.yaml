@@ -1,5 +1,5 @@
 # robosuite pick-place data presets (awda data robosuite --preset NAME).
-# Keys: fields of awda.data.config.DataConfig; unset keys keep the code defaults.
+# Keys: fields of awda.data.config.GenerationConfig; unset keys keep the code defaults.
 # Shared by all presets (YAML anchors): the gripper opening is the finger gap mapped to
 # [0, 1] (0 = closed on nothing; the thinnest hold, the Sawyer on the cereal box, 0.21),
 # and the arm moves 5 cm per action unit, so the TS line gain is 1 / 0.05.

@@ -6,7 +6,7 @@ import pytest
 
 from awda.data import generate, splits
 from awda.data.cli_testing import data_parser
-from awda.data.config import DataConfig
+from awda.data.config import GenerationConfig
 
 
 def test_task_lists() -> None:
@@ -38,7 +38,7 @@ def test_heldout_never_reaches_training_data(task: str, split: str, origin: str)
     with pytest.raises(splits.SplitViolation):
         generate.plan_jobs(split, origin, ["reach-v3", task], 3, 0, 10)
     # A worker handed such a job directly refuses it too, before touching the simulator.
-    worker = generate.Worker("/nonexistent", DataConfig())
+    worker = generate.Worker("/nonexistent", GenerationConfig())
     with pytest.raises(splits.SplitViolation):
         worker.run_job(generate.Job(split, origin, task, (0,)))
 

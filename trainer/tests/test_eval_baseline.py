@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from awda.eval.link import DEFAULT_PROFILE, find_runtime
+from awda.eval.runtime_process import DEFAULT_PROFILE, find_runtime
 
 try:
     RUNTIME = str(find_runtime())

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from awda.eval import wire
+from awda.eval import conversions as wire
 from awda.eval.bridge import Bridge, Timeouts
-from awda.eval.link import DEFAULT_PROFILE
+from awda.eval.runtime_process import DEFAULT_PROFILE
 from awda.link.profile import read_profile
 
 FAKE = [sys.executable, str(Path(__file__).with_name("eval_fake_runtime.py"))]

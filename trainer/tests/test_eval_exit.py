@@ -44,7 +44,7 @@ def test_a_runtime_that_exits_at_once_exits_non_zero(tmp_path, capsys) -> None:
 
 def test_an_explicit_runtime_that_is_missing_is_not_replaced(tmp_path, capsys) -> None:
     """Refused with a message naming the path (status 2), never run with another binary."""
-    from awda.eval.link import find_runtime
+    from awda.eval.runtime_process import find_runtime
 
     with pytest.raises(FileNotFoundError, match="/nonexistent/awda-run"):
         find_runtime("/nonexistent/awda-run")

@@ -7,8 +7,8 @@ import json
 from pathlib import Path
 
 from awda.eval.evaluate import evaluate
-from awda.eval.link import DEFAULT_PROFILE
 from awda.eval.results import read_rows
+from awda.eval.runtime_process import DEFAULT_PROFILE
 
 
 def _eval(out: Path, runtime: str, episodes: int, video_every: int = 0) -> dict:

@@ -14,7 +14,7 @@ import pytest
 
 from awda.eval.bridge import Bridge, Timeouts
 from awda.eval.checks import contains_in_order, primitive_sequence
-from awda.eval.link import DEFAULT_PROFILE, REPO, find_runtime
+from awda.eval.runtime_process import DEFAULT_PROFILE, REPO, find_runtime
 from awda.link.profile import read_profile
 
 try:
@@ -34,7 +34,7 @@ def scene():
 
 
 def _oracle_plan(scene, seed: int):
-    from awda.eval import wire
+    from awda.eval import conversions as wire
     from awda.eval.expert import expert_reference
     from awda.eval.oracle import fit_oracle
 

@@ -14,19 +14,21 @@ from awda.families.pick_place import tasks as rt
 
 
 def _args(**kw) -> argparse.Namespace:
-    base = dict(split="all", origin="both", tasks="default", per_task=None, seed=0)
+    base = dict(
+        split="all", origin="both", tasks="default", per_task=None, seed=0, family="pick-place"
+    )
     return argparse.Namespace(**{**base, **kw})
 
 
 def _cfg():
     from awda.data.config import load_config
-    from awda.data.robosuite_cli import DEFAULT_CONFIG
+    from awda.families.pick_place import FAMILY
 
-    return load_config(DEFAULT_CONFIG, "quick")
+    return load_config(FAMILY.data_config, "quick")
 
 
 def test_heldout_pair_only_in_the_eval_pool() -> None:
-    from awda.data.robosuite_cli import plan
+    from awda.data.cli import plan
 
     jobs = plan(_args(), _cfg())
     where: dict[str, set] = {}
@@ -57,7 +59,7 @@ def test_heldout_pair_only_in_the_eval_pool() -> None:
 )
 def test_origin_narrows_the_parts(split: str, origin: str | None, parts: set) -> None:
     """`--split all` makes every part unless `--origin` narrows it (it used to ignore it)."""
-    from awda.data.robosuite_cli import plan
+    from awda.data.cli import plan
 
     jobs = plan(_args(split=split, origin=origin), _cfg())
     assert {(j.split, j.origin) for j in jobs} == parts
@@ -66,7 +68,7 @@ def test_origin_narrows_the_parts(split: str, origin: str | None, parts: set) ->
 @pytest.mark.parametrize(("split", "origin"), [("train", "expert"), ("train", "synth"),
                                                ("val", "expert")])  # fmt: skip
 def test_heldout_pair_refused_for_training(split: str, origin: str) -> None:
-    from awda.data.robosuite_cli import plan
+    from awda.data.cli import plan
 
     for task in rt.PP_HELDOUT_TASKS:
         with pytest.raises(splits.SplitViolation):
@@ -86,12 +88,14 @@ def test_store_refuses_a_root_with_a_leaked_heldout_task(tmp_path) -> None:
 def test_one_panda_trajectory_per_origin(tmp_path) -> None:
     needs_robosuite()
     from awda.data import generate as gen
-    from awda.data import robosuite_generate as rg
+    from awda.families.pick_place import FAMILY
 
     jobs = gen.plan_jobs("train", "expert", ["pp-milk-bin3"], 1, 0, 10)
     jobs += gen.plan_jobs("train", "synth", ["pp-milk-bin3"], 1, 0, 10)
-    root = rg.robot_root(tmp_path, "panda")
-    res = gen.generate(jobs, root, _cfg(), progress=False, worker_cls=rg.worker_factory("panda"))
+    root = FAMILY.data_root(tmp_path, "panda")
+    res = gen.generate(
+        jobs, root, _cfg(), progress=False, worker_cls=gen.worker_factory("pick-place", "panda")
+    )
     assert all(r.seed is not None for r in res)
     store = TrajectoryStore(root)
     expert = store.load(store.entries(origin="expert")[0])
@@ -102,5 +106,7 @@ def test_one_panda_trajectory_per_origin(tmp_path) -> None:
     # base frame: the tcp starts ~46 cm in front of the base, 10 cm above it
     np.testing.assert_allclose(expert.tcp[0], [0.457, 0.0, 0.099], atol=0.01)
     # the second run finds both files and skips them (resumable)
-    again = gen.generate(jobs, root, _cfg(), progress=False, worker_cls=rg.worker_factory("panda"))
+    again = gen.generate(
+        jobs, root, _cfg(), progress=False, worker_cls=gen.worker_factory("pick-place", "panda")
+    )
     assert all(r.skipped for r in again)

@@ -11,7 +11,7 @@ import json
 import pytest
 from optional import needs_robosuite
 
-from awda.eval.link import find_runtime
+from awda.eval.runtime_process import find_runtime
 
 needs_robosuite()
 try:

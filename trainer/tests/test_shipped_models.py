@@ -8,7 +8,7 @@ import pytest
 
 from awda.eval.evaluate import manifest_path
 from awda.eval.golden import GOLDEN_ROOT, install, run_onnx
-from awda.eval.link import REPO
+from awda.eval.runtime_process import REPO
 from awda.link.manifest import read_manifest
 
 GOLDENS = sorted(p.parent for p in GOLDEN_ROOT.glob("*/golden.json"))

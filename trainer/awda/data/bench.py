@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from awda.data import generate, splits
-from awda.data.config import DataConfig
+from awda.data.config import GenerationConfig
 
 FULL_SET = (
     ("train", "expert", 45 * 100),
@@ -30,7 +30,7 @@ def bench_part(
     tasks: list[str],
     per_task: int,
     root: Path,
-    cfg: DataConfig,
+    cfg: GenerationConfig,
     workers: int,
 ) -> dict:
     jobs = generate.plan_jobs(split, origin, tasks, per_task, 0, cfg.chunk)
@@ -53,7 +53,7 @@ def bench_part(
 
 def run_bench(
     args: argparse.Namespace,
-    cfg: DataConfig,
+    cfg: GenerationConfig,
     tasks_of: Callable[[argparse.Namespace, str], list[str]],
 ) -> int:
     if args.tasks == "default":  # every 5th training task: a spread of kinds, cheap to run
@@ -96,7 +96,7 @@ def run_bench(
     return 0
 
 
-def _with_chunk(cfg: DataConfig, chunk: int) -> DataConfig:
+def _with_chunk(cfg: GenerationConfig, chunk: int) -> GenerationConfig:
     import dataclasses
 
     return dataclasses.replace(cfg, chunk=chunk)

@@ -3,6 +3,13 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from awda.data.config import GenerationConfig
+    from awda.data.generate import Job, SlotResult
+    from awda.families.family import Family
 
 # What `--split all` generates: (split, origin, key of the preset's per_task).
 ALL_PARTS = (
@@ -35,7 +42,7 @@ def _shard(text: str) -> tuple[int, int]:
 
 def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--config", default=None, help="data config YAML (default configs/data/metaworld.yaml)"
+        "--config", default=None, help="data config YAML (default: the family's presets file)"
     )
     p.add_argument(
         "--preset", default="cpu", help="preset in the config (quick, small, cpu, paper)"
@@ -49,7 +56,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--image-size", type=int, default=None, help="override the preset's image size")
 
 
-def _config(args: argparse.Namespace):
+def _config(args: argparse.Namespace) -> GenerationConfig:
     import dataclasses
 
     from awda.data.config import load_config
@@ -60,19 +67,21 @@ def _config(args: argparse.Namespace):
     return cfg
 
 
-def _tasks(args: argparse.Namespace, split: str) -> list[str]:
-    from awda.data import splits
+def _family(args: argparse.Namespace) -> Family:
+    from awda.families import registry
 
+    return registry.get(getattr(args, "family", None) or registry.default().name)
+
+
+def _tasks(args: argparse.Namespace, split: str) -> list[str]:
     if args.tasks == "default":
-        return list(splits.tasks_for_split(split))
+        return list(_family(args).tasks_for_split(split))
     return [t.strip() for t in args.tasks.split(",") if t.strip()]
 
 
 def _allowed(task: str, split: str, origin: str) -> bool:
     from awda.data import splits
 
-    if task not in splits.ALL_TASKS:
-        raise splits.SplitViolation(f"unknown task {task!r}")
     try:
         splits.check_allowed(task, split, origin)
     except splits.SplitViolation:
@@ -80,51 +89,89 @@ def _allowed(task: str, split: str, origin: str) -> bool:
     return True
 
 
-def cmd_metaworld(args: argparse.Namespace) -> int:
+def plan(args: argparse.Namespace, cfg: GenerationConfig) -> list[Job]:
+    """The job list of a request (the same for every robot); raises SplitViolation for
+    a task the split rules forbid or one of another family (before any work)."""
+    from awda.data import generate as gen
+    from awda.data import splits
+
+    family = _family(args)
+    jobs = []
+    for split, origin, key in _parts(args):
+        n = args.per_task if args.per_task is not None else cfg.per_task[key]
+        tasks = _tasks(args, split)
+        unknown = [t for t in tasks if t not in family.tasks]
+        if unknown:
+            if unknown[0] not in splits.KNOWN_TASKS:
+                raise splits.SplitViolation(splits.unknown_task(unknown[0]))
+            raise splits.SplitViolation(f"not {family.name} tasks: {', '.join(unknown)}")
+        if args.split == "all":  # each listed task goes where it belongs (train or eval)
+            tasks = [t for t in tasks if _allowed(t, split, origin)]
+        jobs += gen.plan_jobs(split, origin, tasks, n, args.seed, cfg.chunk)
+    return jobs
+
+
+def write_shard_log(
+    out: Path,
+    shard: tuple[int, int],
+    results: list[SlotResult],
+    cfg: GenerationConfig,
+    family: Family,
+    robot: str,
+) -> dict[str, Any]:
+    """ROOT/_logs/shard-i-of-n.json: what this run made, skipped and failed."""
     import json
-    from pathlib import Path
 
     from awda.data import generate as gen
-    from awda.data.splits import SplitViolation
 
-    cfg = _config(args)
-    try:
-        jobs = []
-        for split, origin, key in _parts(args):
-            n = args.per_task if args.per_task is not None else cfg.per_task[key]
-            tasks = _tasks(args, split)
-            if args.split == "all":  # each listed task goes where it belongs (train or eval)
-                tasks = [t for t in tasks if _allowed(t, split, origin)]
-            jobs += gen.plan_jobs(split, origin, tasks, n, args.seed, cfg.chunk)
-    except SplitViolation as e:
-        print(f"refused: {e}")
-        return 2
-    shard_i, shard_n = args.shard
-    jobs = gen.shard_jobs(jobs, shard_i, shard_n)
-    out = Path(args.out)
-    results = gen.generate(jobs, out, cfg, workers=args.workers)
-    made = [r for r in results if r.seed is not None and not r.skipped]
+    where = {id(r): f"{r.split}/{r.origin}/{r.task}#{r.slot}" for r in results}
     failed = [r for r in results if r.seed is None]
-    errors = [f"{r.split}/{r.origin}/{r.task}#{r.slot}: {r.error}" for r in results if r.error]
     summary = {
-        "shard": f"{shard_i}/{shard_n}",
-        "generated": len(made),
+        **({"robot": robot} if len(family.robots) > 1 else {}),
+        "shard": f"{shard[0]}/{shard[1]}",
+        "generated": sum(r.seed is not None and not r.skipped for r in results),
         "skipped_existing": sum(r.skipped for r in results),
         "failed_slots": len(failed),
-        "failed": [f"{r.split}/{r.origin}/{r.task}#{r.slot}" for r in failed],
-        "errors": errors,
-        "provenance": gen.provenance(cfg),
+        "failed": [where[id(r)] for r in failed],
+        "attempts": sum(r.attempts for r in results if not r.skipped),
+        "errors": [f"{where[id(r)]}: {r.error}" for r in results if r.error],
+        "provenance": gen.provenance(cfg, family, robot),
     }
     logs = out / "_logs"
     logs.mkdir(parents=True, exist_ok=True)
-    (logs / f"shard-{shard_i}-of-{shard_n}.json").write_text(json.dumps(summary, indent=1))
-    for line in errors[:10]:
-        print(f"error: {line}")
-    print(
-        f"{len(made)} generated, {summary['skipped_existing']} already there, "
-        f"{len(failed)} slots failed, {len(errors)} attempts raised -> {out}"
-    )
-    return 1 if failed else 0
+    (logs / f"shard-{shard[0]}-of-{shard[1]}.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    """`awda data <family command>`: every robot of the request, one data root each."""
+    from awda.data import generate as gen
+    from awda.data.splits import SplitViolation
+
+    family = _family(args)
+    cfg = _config(args)
+    try:
+        jobs = plan(args, cfg)
+    except SplitViolation as e:
+        print(f"refused: {e}")
+        return 2
+    jobs = gen.shard_jobs(jobs, *args.shard)
+    status = 0
+    for robot in getattr(args, "robot", None) or family.robots[:1]:
+        out = family.data_root(args.out, robot)
+        worker = gen.worker_factory(family.name, robot)
+        results = gen.generate(jobs, out, cfg, workers=args.workers, worker_cls=worker)
+        summary = write_shard_log(out, args.shard, results, cfg, family, robot)
+        for line in summary["errors"][:10]:
+            print(f"error: {line}")
+        prefix = f"{robot}: " if len(family.robots) > 1 else ""
+        print(
+            f"{prefix}{summary['generated']} generated in {summary['attempts']} attempts, "
+            f"{summary['skipped_existing']} already there, {summary['failed_slots']} slots "
+            f"failed, {len(summary['errors'])} attempts raised -> {out}"
+        )
+        status = 1 if summary["failed_slots"] else status
+    return status
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -176,24 +223,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("data", help="trajectory data sets")
     sub = p.add_subparsers(dest="data_command", required=True)
 
-    g = sub.add_parser("metaworld", help="generate Meta-World expert / TS trajectories")
-    _add_common(g)
-    g.add_argument("--split", choices=["train", "val", "eval", "all"], required=True)
-    g.add_argument("--origin", choices=["expert", "synth", "both"], default=None,
-                   help="default: both with --split all, else expert")  # fmt: skip
-    g.add_argument(
-        "--per-task", type=int, default=None, help="trajectories per task (default: the preset's)"
-    )
-    g.add_argument("--out", required=True, help="data root folder")
-    g.add_argument("--shard", type=_shard, default=(0, 1), help="i/n: run shard i of n")
-    g.add_argument(
-        "--seed", type=int, default=0, help="first trajectory slot (variation seeds follow from it)"
-    )
-    g.set_defaults(func=cmd_metaworld)
+    from awda.families import registry
 
-    from awda.data.robosuite_cli import register_robosuite  # the pick-place family
-
-    register_robosuite(sub)
+    for family in registry.families():
+        _register_family(sub, family)
 
     c = sub.add_parser("check", help="verify every trajectory file of a data root")
     c.add_argument("root")
@@ -212,3 +245,40 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     b.add_argument("--out", default=None, help="where to write (default: a temp folder)")
     b.add_argument("--markdown", default=None, help="append the result table to this file")
     b.set_defaults(func=cmd_bench)
+
+
+def _robots(family: Family) -> Any:
+    """The `--robot` parser of a family with several robots."""
+
+    def parse(text: str) -> list[str]:
+        names = family.robots if text == "both" else [t.strip() for t in text.split(",")]
+        bad = [n for n in names if n not in family.robots]
+        if bad or not names:
+            have = ", ".join(family.robots)
+            raise argparse.ArgumentTypeError(f"--robot: {text!r} (have {have}, both)")
+        return list(names)
+
+    return parse
+
+
+def _register_family(sub: argparse._SubParsersAction, family: Family) -> None:
+    g = sub.add_parser(family.command, help=family.help)
+    _add_common(g)
+    g.set_defaults(config=str(family.data_config), workers=family.default_workers)
+    if len(family.robots) > 1:
+        names = ", ".join(family.robots)
+        g.add_argument("--robot", type=_robots(family), default=list(family.robots),
+                       help=f"{names}, a comma list or both (default both)")  # fmt: skip
+    g.add_argument("--split", choices=["train", "val", "eval", "all"], required=True)
+    g.add_argument("--origin", choices=["expert", "synth", "both"], default=None,
+                   help="default: both with --split all, else expert")  # fmt: skip
+    g.add_argument(
+        "--per-task", type=int, default=None, help="trajectories per task (default: the preset's)"
+    )
+    out_help = "data root" + ("; each robot writes OUT/<robot>" if len(family.robots) > 1 else "")
+    g.add_argument("--out", required=True, help=out_help)
+    g.add_argument("--shard", type=_shard, default=(0, 1), help="i/n: run shard i of n")
+    g.add_argument(
+        "--seed", type=int, default=0, help="first trajectory slot (variation seeds follow from it)"
+    )
+    g.set_defaults(func=cmd_generate, family=family.name)

@@ -14,7 +14,7 @@ DEFAULT_CONFIG = Path(__file__).resolve().parents[3] / "configs" / "data" / "met
 
 
 @dataclass(frozen=True)
-class DataConfig:
+class GenerationConfig:
     image_size: int = 112  # square third-person frames (224 for the paper preset)
     max_frames: int = 31  # frames stored per trajectory: 3 per demo bracket + the first
     steps_after_success: int = 5  # expert rollouts stop this many steps after first success
@@ -30,20 +30,20 @@ class DataConfig:
         return dataclasses.asdict(self)
 
 
-def load_config(path: str | Path | None = None, preset: str = "cpu") -> DataConfig:
+def load_config(path: str | Path | None = None, preset: str = "cpu") -> GenerationConfig:
     """Defaults overridden by `preset` of the YAML file (`presets: {name: {key: value}}`)."""
     import yaml
 
     path = Path(path) if path is not None else DEFAULT_CONFIG
     if not path.exists():
         if path == DEFAULT_CONFIG:
-            return DataConfig()
+            return GenerationConfig()
         raise FileNotFoundError(f"data config {path} not found")
     presets = (yaml.safe_load(path.read_text()) or {}).get("presets", {})
     if preset not in presets:
         raise KeyError(f"{path}: no preset {preset!r} (have {sorted(presets)})")
     values = dict(presets[preset] or {})
-    base = DataConfig()
+    base = GenerationConfig()
     mining = dataclasses.replace(base.mining, **values.pop("mining", {}))
     synth = dataclasses.replace(base.synth, **values.pop("synth", {}))
     per_task = {**base.per_task, **values.pop("per_task", {})}

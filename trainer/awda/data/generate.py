@@ -1,13 +1,15 @@
-"""Generate Meta-World trajectories: expert (keep successes) or synthesized (TS).
+"""Generate any family's trajectories: expert (keep successes) or synthesized (TS).
 
 Work is a list of slots (split, origin, task, slot index). A slot tries variation seeds
 `variation_seed(split, origin, slot, retry)` for retry = 0, 1, ... until a rollout is
 kept, so every slot's outcome depends only on its own seeds: the same data set comes out
 whatever the worker count, shard split or order, and a rerun skips finished slots.
+The family (`awda.families`) supplies the scene, the expert and the TS box.
 """
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from collections.abc import Callable
@@ -18,7 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from awda.data import splits
-from awda.data.config import DataConfig
+from awda.data.config import GenerationConfig
 from awda.data.storage import (
     ATTRIBUTE_NAMES,
     Trajectory,
@@ -27,9 +29,11 @@ from awda.data.storage import (
     relative_path,
     save_trajectory,
 )
+from awda.families import registry
+from awda.families.family import Family
 
 if TYPE_CHECKING:  # the sim stack is imported inside workers only
-    from awda.sim.env import Scene
+    from awda.families.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -96,35 +100,40 @@ def existing_seed(
     return None
 
 
-def provenance(cfg: DataConfig) -> dict:
-    """Package versions and settings that produced the data."""
+def provenance(
+    cfg: GenerationConfig, family: Family | None = None, robot: str | None = None
+) -> dict:
+    """Package versions and settings that produced the data (and the robot, when the
+    family has several)."""
     from importlib.metadata import PackageNotFoundError, version
 
     vers = {}
-    for pkg in ("metaworld", "mujoco", "gymnasium", "numpy", "awda"):
+    extra = family.packages if family is not None else ()
+    for pkg in ("metaworld", "mujoco", "gymnasium", "numpy", "awda", *extra):
         try:
             vers[pkg] = version(pkg)
         except PackageNotFoundError:
             vers[pkg] = None
-    return {"packages": vers, "config": cfg.to_dict(), "renderer": os.environ.get("MUJOCO_GL")}
+    prov = {"packages": vers, "config": cfg.to_dict(), "renderer": os.environ.get("MUJOCO_GL")}
+    if family is not None and len(family.robots) > 1:
+        prov["robot"] = robot
+    return prov
 
 
-def _expert_rollout(scene: Scene, task: str, seed: int, cfg: DataConfig) -> tuple:
-    from metaworld.policies import ENV_POLICY_MAP
-
+def _expert_rollout(scene: Scene, task: str, seed: int, cfg: GenerationConfig) -> tuple:
     from awda.data import rollout
 
-    policy = ENV_POLICY_MAP[task]()
-    ctrl = lambda obs, _s: policy.get_action(obs)  # noqa: E731
+    ctrl = registry.get(scene.family).expert(task, scene.robot)
     rec = rollout.run_expert(scene, seed, ctrl, cfg.steps_after_success)
     hit = rollout.first_success(rec)
     if hit is None:
         return None, {}
-    return rec, {"controller": type(policy).__name__, "first_success": hit}
+    name = getattr(ctrl, "name", type(ctrl).__name__)
+    return rec, {"controller": name, "first_success": hit}
 
 
 def synth_rollout(
-    scene: Scene, seed: int, cfg: DataConfig, key: str, low: np.ndarray, high: np.ndarray
+    scene: Scene, seed: int, cfg: GenerationConfig, key: str, low: np.ndarray, high: np.ndarray
 ) -> tuple:
     """A TS rollout through 1-3 targets drawn in the box [low, high] (tcp frame)."""
     import zlib
@@ -149,16 +158,15 @@ def synth_rollout(
     }
 
 
-def _synth_rollout(scene: Scene, seed: int, cfg: DataConfig) -> tuple:
-    from awda.data import synth
-
-    u = scene.env.unwrapped
-    low, high = synth.reachable_box(u.mocap_low, u.mocap_high)
-    return synth_rollout(scene, seed, cfg, scene.task, low, high)
+def _synth_rollout(scene: Scene, seed: int, cfg: GenerationConfig) -> tuple:
+    family = registry.get(scene.family)
+    low, high = family.ts_box(scene)
+    key = family.ts_key(scene.robot, scene.task)
+    return synth_rollout(scene, seed, cfg, key, np.asarray(low), np.asarray(high))
 
 
 def make_trajectory(
-    scene: Scene, job: Job, seed: int, cfg: DataConfig, prov: dict
+    scene: Scene, job: Job, seed: int, cfg: GenerationConfig, prov: dict
 ) -> Trajectory | None:
     """One rollout in variation `seed`, or None when an expert fails it."""
     if job.origin == "expert":
@@ -169,10 +177,9 @@ def make_trajectory(
 
 
 def trajectory_from_rollout(
-    scene: Any, job: Job, seed: int, rec: Any, info: dict, cfg: DataConfig, prov: dict
+    scene: Scene, job: Job, seed: int, rec: Any, info: dict, cfg: GenerationConfig, prov: dict
 ) -> Trajectory | None:
-    """A recorded rollout (of any simulator's scene) mined, rendered and packed; None
-    when there was none."""
+    """A recorded rollout mined, rendered and packed; None when there was none."""
     from awda.data import rollout
     from awda.data.mining import mine_object_in_gripper
 
@@ -200,21 +207,22 @@ def trajectory_from_rollout(
 
 
 class Worker:
-    """Per-process generator state: the current task's Scene (one env per process)."""
+    """Per-process generator state: one robot of one family, and the scene of the current
+    task (one env per process)."""
 
-    def __init__(self, root: str, cfg: DataConfig):
+    def __init__(
+        self, root: str, cfg: GenerationConfig, family: str | None = None, robot: str | None = None
+    ):
         self.root = Path(root)
         self.cfg = cfg
+        self.family = registry.default() if family is None else registry.get(family)
+        self.robot = robot or self.family.robots[0]
         self.scene = None
-        self.prov = provenance(cfg)
+        self.prov = provenance(cfg, self.family, self.robot)
 
     def _scene(self, task: str) -> Scene:
-        from awda.sim.env import Scene
-
-        if self.scene is None or self.scene.task != task:
-            if self.scene is not None:
-                self.scene.close()
-            self.scene = Scene(task, image_size=self.cfg.image_size, depth_size=0)
+        size = self.cfg.image_size
+        self.scene = self.family.scene_for(self.scene, self.robot, task, size, 0)
         return self.scene
 
     def _fresh_scene(self, task: str) -> Scene:
@@ -225,7 +233,7 @@ class Worker:
         return self._scene(task)
 
     def make_trajectory(self, scene: Scene, job: Job, seed: int) -> Trajectory | None:
-        """One attempt at a slot; a simulator backend (robosuite) overrides it."""
+        """One attempt at a slot."""
         return make_trajectory(scene, job, seed, self.cfg, self.prov)
 
     def run_job(self, job: Job) -> list[SlotResult]:
@@ -287,10 +295,18 @@ class Worker:
             self.scene = None
 
 
+def worker_factory(family: str, robot: str) -> functools.partial:
+    """A picklable `worker_cls` for `generate` (spawned worker processes)."""
+    registry.get(family).data_root(".", robot)  # validates the robot's name
+    return functools.partial(Worker, family=family, robot=robot)
+
+
 _WORKER: Worker | None = None
 
 
-def _init_worker(root: str, cfg: DataConfig, worker_cls: Callable[..., Worker] = Worker) -> None:
+def _init_worker(
+    root: str, cfg: GenerationConfig, worker_cls: Callable[..., Worker] = Worker
+) -> None:
     global _WORKER
     os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe threads: one per worker
     import atexit
@@ -307,15 +323,15 @@ def _run_job(job: Job) -> list[SlotResult]:
 def generate(
     jobs: list[Job],
     root: str | Path,
-    cfg: DataConfig,
+    cfg: GenerationConfig,
     workers: int = 1,
     progress: bool = True,
     worker_cls: Callable[..., Worker] = Worker,
 ) -> list[SlotResult]:
     """Run `jobs` on `workers` processes (spawned: each gets its own GL context).
 
-    `worker_cls(root, cfg)` builds each process's worker: `Worker` (Meta-World) or a
-    simulator backend's subclass (picklable, e.g. a functools.partial of a class)."""
+    `worker_cls(root, cfg)` builds each process's worker: `Worker` (the default family's
+    first robot) or `worker_factory(family, robot)`."""
     import multiprocessing as mp
 
     from tqdm import tqdm

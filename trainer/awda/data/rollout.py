@@ -10,14 +10,12 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import mujoco
 import numpy as np
 
-from awda.sim.env import Scene
+from awda.families.scene import Controller, Scene
+from awda.sim.types import PhysicsState
 
 MAX_STEPS = 500  # Meta-World truncates here; stepping a raw env further raises
-
-Controller = Callable[[np.ndarray, Scene], np.ndarray]  # (obs, scene) -> action [4]
 
 
 @dataclass
@@ -29,15 +27,14 @@ class Recording:
     gripper: list[float] = field(default_factory=list)
     action: list[np.ndarray] = field(default_factory=list)
     success: list[bool] = field(default_factory=list)
-    physics: list[tuple[np.ndarray, ...]] = field(default_factory=list)
+    physics: list[PhysicsState] = field(default_factory=list)
 
     def record_state(self, scene: Scene, obs: np.ndarray, success: bool) -> None:
-        d = scene.data
         self.tcp.append(scene.tcp())
         self.hand.append(scene.hand())
-        self.gripper.append(float(obs[3]))
+        self.gripper.append(scene.observed(obs).gripper)
         self.success.append(bool(success))
-        self.physics.append((d.qpos.copy(), d.qvel.copy(), d.mocap_pos.copy(), d.mocap_quat.copy()))
+        self.physics.append(scene.physics_state())
 
     @property
     def num_states(self) -> int:
@@ -75,9 +72,9 @@ def run(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # experts warn that their gains exceed the clip
             act = np.clip(np.asarray(controller(obs, scene), np.float64), -1.0, 1.0)
-        obs, _, _, truncated, info = scene.env.step(act)
+        obs, success, truncated = scene.step(act)
         rec.action.append(act.astype(np.float32))
-        rec.record_state(scene, obs, bool(info.get("success", False)))
+        rec.record_state(scene, obs, success)
         if truncated or (stop is not None and stop(rec)):
             break
     return rec
@@ -112,11 +109,8 @@ def frame_schedule(num_states: int, max_frames: int) -> np.ndarray:
 
 def render_steps(scene: Scene, rec: Recording, steps: np.ndarray) -> np.ndarray:
     """Restore each listed state and render it from the third-person camera."""
-    m, d = scene.model, scene.data
     frames = []
     for t in steps:
-        qpos, qvel, mpos, mquat = rec.physics[int(t)]
-        d.qpos[:], d.qvel[:], d.mocap_pos[:], d.mocap_quat[:] = qpos, qvel, mpos, mquat
-        mujoco.mj_forward(m, d)
+        scene.restore(rec.physics[int(t)])
         frames.append(scene.rgb())
     return np.stack(frames).astype(np.uint8)

@@ -2,8 +2,8 @@
 
 A data-generation controller (not the runtime's primitive): a straight line at gain 10,
 the vector scaled so that its largest component is <= 1, tolerance 1 cm, <= 500 steps.
-Targets are for the tool centre point, drawn uniformly in the authors' workspace box cut
-to what the v3 hand can reach (`reachable_box`).
+Targets are for the tool centre point, drawn uniformly in a box the family gives (for
+Meta-World the authors' box cut to what the v3 hand can reach, `reachable_box`).
 """
 
 from __future__ import annotations
@@ -12,10 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from awda.sim.env import Scene
-
-WORKSPACE_LOW = (-0.344, 0.350, 0.044)
-WORKSPACE_HIGH = (0.256, 0.900, 0.344)
+from awda.families.metaworld.workspace import (
+    WORKSPACE_HIGH,
+    WORKSPACE_LOW,
+    reachable_box,  # noqa: F401 (importable here too)
+)
+from awda.families.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -26,18 +28,6 @@ class SynthParams:
     gain: float = 10.0
     max_steps_per_point: int = 150  # a point blocked by an object is given up, not chased
     max_steps: int = 500
-
-
-TCP_BELOW_HAND = 0.045  # the fingertip centre hangs this far below the hand body
-
-
-def reachable_box(mocap_low: np.ndarray, mocap_high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The authors' box cut to where the tcp can go: v3 clips the hand (mocap) target to
-    [mocap_low, mocap_high], and its y >= 0.40 excludes the box's nearest 5 cm."""
-    below = np.array([0.0, 0.0, TCP_BELOW_HAND])
-    low = np.maximum(WORKSPACE_LOW, np.asarray(mocap_low) - below)
-    high = np.minimum(WORKSPACE_HIGH, np.asarray(mocap_high) - below)
-    return low, high
 
 
 def sample_targets(

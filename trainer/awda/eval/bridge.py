@@ -1,4 +1,4 @@
-"""The robot side of the link: a Meta-World `Scene` driven by `awda-run`.
+"""The robot side of the link: any family's `Scene` driven by `awda-run`.
 
 Per episode: EpisodeStart, then demo frames + o1 (or SetPlan), the runtime's plan, then
 State -> Command every step (depth attached when the last Command asked for it), then
@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from awda.eval import wire
-from awda.eval.link import RuntimeFault, RuntimeLink
+from awda.eval import conversions as wire
+from awda.eval.runtime_process import RuntimeFault, RuntimeLink
+from awda.families.scene import Scene
 from awda.link import messages as m
 from awda.link.limits import PROTOCOL_VERSION
 from awda.link.profile import RobotProfile
-from awda.sim.env import Scene
 
 MAX_STEPS = 500
 
@@ -160,10 +160,10 @@ class Bridge:
             link.send(m.SetPlan(waypoints=plan))
         report = link.expect(m.PlanReport, self.timeouts.plan)
         out.plan = wire.plan_to_json(report)
-        scale = self.profile.action.metres_per_unit / float(scene.env.unwrapped.action_scale)
+        scale = self.profile.action.metres_per_unit / float(scene.action_scale)
         want_depth = False
         out.tcp.append(_r(scene.tcp()))
-        out.obj.append(_r(obs[4:7]))
+        out.obj.append(_r(scene.observed(obs).object))
         for t in range(max_steps):
             if self.on_step is not None:
                 self.on_step(t)
@@ -173,7 +173,7 @@ class Bridge:
                 m.State(
                     step=t,
                     tcp=tuple(float(x) for x in scene.tcp()),
-                    gripper=float(obs[3]),
+                    gripper=scene.observed(obs).gripper,
                     depth=depth,
                 )
             )
@@ -183,14 +183,14 @@ class Bridge:
                 raise RuntimeFault("runtime_garbage", f"non-finite action {action.tolist()}")
             action[:3] *= scale
             out.add_command(t, cmd)
-            obs, _, _, truncated, info = scene.env.step(np.clip(action, -1.0, 1.0))
+            obs, success, truncated = scene.step(np.clip(action, -1.0, 1.0))
             out.steps = t + 1
             out.tcp.append(_r(scene.tcp()))
-            out.obj.append(_r(obs[4:7]))
+            out.obj.append(_r(scene.observed(obs).object))
             want_depth = bool(cmd.want_depth)
             if self.frame_every and out.steps % self.frame_every == 0:
                 out.frames.append(scene.rgb())
-            if info.get("success"):
+            if success:
                 out.success = True
                 break
             if truncated:

@@ -61,19 +61,21 @@ def _checkpoint_models(args: argparse.Namespace, out: Path) -> list[Path]:
 
 
 def _default_profile(tasks: str, metaworld: Path) -> Path:
-    """The robot that executes the tasks: the Panda for the pick-place family."""
+    """The robot that executes the tasks: their family's profile when they all belong to
+    one family other than the default one."""
     from awda.eval.episodes import resolve_tasks
+    from awda.families import registry
 
     names = resolve_tasks(tasks)
-    if names and all(t.startswith("pp-") for t in names):
-        return metaworld.parent / "robosuite-panda.toml"
-    return metaworld
+    fam = registry.of_tasks(names)
+    one = all(t in fam.tasks for t in names)
+    return fam.profile if names and one and fam is not registry.default() else metaworld
 
 
 def cmd_eval(args: argparse.Namespace) -> int:
     from awda.eval.episodes import resolve_tasks
     from awda.eval.evaluate import evaluate
-    from awda.eval.link import DEFAULT_PROFILE, find_runtime
+    from awda.eval.runtime_process import DEFAULT_PROFILE, find_runtime
 
     out = Path(args.out)
     models = [Path(args.model)] if args.model else []

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from awda.eval.link import DEFAULT_PROFILE, REPO
+from awda.eval.runtime_process import DEFAULT_PROFILE, REPO
 
 DEFAULT_MODEL = REPO / "models" / "metaworld-cpu.onnx"
 DEFAULT_TASK = "button-press-v3"
@@ -40,7 +40,7 @@ def run_demo(
     binary (None: found as `find_runtime` does)."""
     from awda.eval import results
     from awda.eval.evaluate import evaluate
-    from awda.eval.link import find_runtime
+    from awda.eval.runtime_process import find_runtime
 
     if not model.is_file():
         raise FileNotFoundError(f"{model}: no model (train one with 'make train')")

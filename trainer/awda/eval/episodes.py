@@ -24,18 +24,17 @@ class EpisodeSpec:
 
 
 def resolve_tasks(text: str) -> list[str]:
-    """'heldout', 'pick-place' (that family's held-out pair), or comma-separated names
-    (Meta-World's with or without the -v3 suffix; pick-place ones as `pp-can-bin2`)."""
-    if text == "heldout":
-        return list(splits.HELDOUT_TASKS)
-    if text == "pick-place":
-        return list(splits.tasks_for_split("eval", family="pick-place"))
-    if text == "train-probe":
-        return list(splits.TRAIN_PROBE_TASKS)
-    names = [t.strip() for t in text.split(",") if t.strip()]
-    names = [t if t.endswith("-v3") or t.startswith("pp-") else f"{t}-v3" for t in names]
+    """A named set ('heldout', 'train-probe', a family's name for its held-out tasks) or
+    comma-separated task names (a family may accept them without its suffix, as
+    Meta-World's without -v3)."""
+    from awda.families import registry
+
+    sets = registry.task_sets()
+    if text in sets:
+        return list(sets[text])
+    names = [registry.normalise(t.strip()) for t in text.split(",") if t.strip()]
     for t in names:
-        if t not in splits.KNOWN_TASKS:
+        if t not in registry.all_tasks():
             raise ValueError(splits.unknown_task(t))
     return names
 
@@ -50,6 +49,8 @@ def plan_episodes(
     tasks: list[str], episodes: int, seed: int, data_root: Path | None, need_demo: bool
 ) -> list[EpisodeSpec]:
     """Every episode of the evaluation, deterministic in (task, episode, seed)."""
+    from awda.families import registry
+
     pool: dict[str, list] = {}
     if need_demo:
         from awda.data.storage import TrajectoryStore
@@ -59,18 +60,20 @@ def plan_episodes(
         if not Path(data_root).is_dir():
             raise FileNotFoundError(
                 f"no eval pool at {data_root} (the demos the model is shown): make one with "
-                f"`awda data metaworld --split eval --preset cpu --per-task 5 "
+                f"`awda data {registry.of_tasks(tasks).command} --split eval --preset cpu "
+                f"--per-task 5 "
                 f"--tasks {','.join(tasks)} --out {data_root}`, or pass --data ROOT"
             )
         store = TrajectoryStore(data_root)
         for t in tasks:
             # a training task's demos come from its validation split (unseen variations)
-            split = "eval" if t in splits.ALL_HELDOUT_TASKS else "val"
+            split = "eval" if t in registry.all_heldout() else "val"
             pool[t] = store.entries(split=split, origin="expert", task=t)
             if not pool[t]:
                 raise ValueError(
                     f"{data_root}: no {split}-split demos of {t}; generate them with "
-                    f"`awda data metaworld --split {split} --tasks {t} --out {data_root}`"
+                    f"`awda data {registry.of_task(t).command} --split {split} --tasks {t} "
+                    f"--out {data_root}`"
                 )
     specs = []
     for ti, task in enumerate(tasks):

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from awda.sim.env import Scene
+from awda.families.scene import Scene
 
 
 @dataclass(frozen=True)
@@ -17,7 +17,7 @@ class Reference:
     tcp: np.ndarray  # [S, 3]
     attributes: np.ndarray  # [S, 1] uint8
     success: bool
-    object_start: np.ndarray  # [3] first object position (obs[4:7])
+    object_start: np.ndarray  # [3] the task's object at the start (`Scene.observed`)
 
     @property
     def num_steps(self) -> int:
@@ -28,34 +28,30 @@ class Reference:
         return bool(self.attributes.any())
 
     def interaction_point(self) -> np.ndarray:
-        """First grasp point when the expert grasps, else its final tcp (DESIGN.md)."""
+        """First grasp point when the expert grasps, else its final tcp (docs/DESIGN.md)."""
         on = np.flatnonzero(self.attributes[:, 0])
         return self.tcp[on[0] if len(on) else -1]
 
 
 def expert_reference(scene: Scene, task: str, seed: int, steps_after_success: int = 5) -> Reference:
-    """Roll the task's scripted expert in variation `seed`; stop a few steps after success."""
-    from awda.families.pick_place.tasks import is_pick_place
-
-    if is_pick_place(task):  # the robosuite pick-place family has its own expert
-        from awda.eval.robosuite_reference import pick_place_reference
-
-        return pick_place_reference(scene, task, seed, steps_after_success)
-    from metaworld.policies import ENV_POLICY_MAP
-
+    """Roll the task's scripted expert in variation `seed`; stop a few steps after success.
+    Its grasp attribute is mined with the family's `cpu` data preset."""
     from awda.data import rollout
     from awda.data.config import load_config
     from awda.data.mining import mine_object_in_gripper
+    from awda.families import registry
 
-    policy = ENV_POLICY_MAP[task]()
+    family = registry.of_task(task)
+    scene.task = task
     obs0 = scene.reset(seed)
-    ctrl = lambda obs, _s: policy.get_action(obs)  # noqa: E731
+    ctrl = family.expert(task, scene.robot)
     rec = rollout.run_expert(scene, seed, ctrl, steps_after_success)
     arrays = rec.arrays()
-    attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], load_config().mining)
+    mining = load_config(family.data_config, "cpu").mining
+    attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], mining)
     return Reference(
         tcp=arrays["tcp"].astype(np.float64),
         attributes=attr[:, None].astype(np.uint8),
         success=bool(arrays["success"].any()),
-        object_start=np.asarray(obs0[4:7], float),
+        object_start=scene.observed(obs0).object,
     )

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from awda.eval.link import DEFAULT_PROFILE, REPO
+from awda.eval.runtime_process import DEFAULT_PROFILE, REPO
 
 GOLDEN_ROOT = REPO / "models" / "golden"
 
@@ -31,9 +31,9 @@ GOLDEN_ROOT = REPO / "models" / "golden"
 def model_inputs(model: Path, pool: Path, task: str) -> tuple[np.ndarray, np.ndarray]:
     """Real inputs at the model's size: demo [1, T, H, W, 3] and obs [1, H, W, 3]."""
     from awda.data.storage import TrajectoryStore
+    from awda.eval.conversions import fit_images
     from awda.eval.demo import ensure_pool
     from awda.eval.evaluate import manifest_path
-    from awda.eval.wire import fit_images
     from awda.link.manifest import read_manifest
     from awda.train.samples import bracket_indices
 
@@ -59,7 +59,7 @@ def make_golden(model: Path, task: str, oracle_task: str, work: Path) -> dict[st
     """Every golden file's bytes, made in `work`."""
     from awda.eval.demo import run_demo
     from awda.eval.evaluate import evaluate
-    from awda.eval.link import find_runtime
+    from awda.eval.runtime_process import find_runtime
 
     demo, obs = model_inputs(model, work / "pool", task)
     waypoints = run_onnx(model, demo, obs).astype("<f4")

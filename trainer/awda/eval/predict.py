@@ -56,8 +56,8 @@ def _via_runtime(
     runtime: str | None,
     profile: str | None,
 ) -> list[dict]:
-    from awda.eval import wire
-    from awda.eval.link import DEFAULT_PROFILE, RuntimeLink, find_runtime
+    from awda.eval import conversions as wire
+    from awda.eval.runtime_process import DEFAULT_PROFILE, RuntimeLink, find_runtime
     from awda.link import messages as m
     from awda.link.limits import PROTOCOL_VERSION
     from awda.link.profile import read_profile
@@ -126,9 +126,9 @@ def predict(
     engine: str = "runtime",
 ) -> dict[str, Any]:
     """Writes out/plan.json and out/plan.png; returns the plan object."""
+    from awda.eval.conversions import fit_images
     from awda.eval.evaluate import manifest_path, model_settings
     from awda.eval.pictures import draw_plan
-    from awda.eval.wire import fit_images
     from awda.link.manifest import read_manifest
 
     model_settings(model)  # names a missing model or manifest

@@ -61,21 +61,11 @@ class EpisodeRunner:
         self.scene = None
 
     def _scene(self, task: str):
-        from awda.families.pick_place.tasks import is_pick_place
-        from awda.sim.env import Scene
+        from awda.families import registry
 
         depth = self.profile.eye_in_hand.intrinsics.width
-        if is_pick_place(task):  # one Panda scene serves every pick-place task
-            from awda.families.pick_place.scene import PickPlaceScene
-
-            if not isinstance(self.scene, PickPlaceScene):
-                self.close_scene()
-                self.scene = PickPlaceScene("panda", self.s.render_size, depth_size=depth)
-            self.scene.task = task
-            return self.scene
-        if self.scene is None or self.scene.task != task:
-            self.close_scene()
-            self.scene = Scene(task, image_size=self.s.render_size, depth_size=depth)
+        fam = registry.of_task(task)  # its executing robot; one scene per process
+        self.scene = fam.scene_for(self.scene, fam.executor, task, self.s.render_size, depth)
         return self.scene
 
     def close_scene(self) -> None:
@@ -89,7 +79,7 @@ class EpisodeRunner:
 
     def run(self, spec: EpisodeSpec) -> dict[str, Any]:
         """One episode -> its results row (pictures written as a side effect)."""
-        from awda.eval import wire
+        from awda.eval import conversions as wire
         from awda.eval.expert import expert_reference
         from awda.eval.outcome import failure_reason
 

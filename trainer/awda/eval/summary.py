@@ -1,8 +1,8 @@
-"""Success tables: per task and easy / hard / all / sweep-into (Meta-World) and the
-held-out pick-place pair (robosuite), mean ± standard error, beside the paper's numbers
-(METHOD.md); a group none of whose tasks ran is left out of the tables. With one checkpoint the
-error is over episodes; with several it is over the checkpoints' means, as the paper
-reports it."""
+"""Success tables: per task and per report group of each family (for Meta-World easy /
+hard / all / sweep-into), mean ± standard error, beside the paper's numbers
+(docs/METHOD.md); a group none of whose tasks ran is left out of the tables. With one
+checkpoint the error is over episodes; with several it is over the checkpoints' means, as
+the paper reports it."""
 
 from __future__ import annotations
 
@@ -12,36 +12,14 @@ from collections import Counter, defaultdict
 from pathlib import Path
 from typing import Any
 
-from awda.data.splits import TRAIN_PROBE_TASKS
-from awda.families.pick_place.tasks import PP_HELDOUT_TASKS
+from awda.families import registry
 from awda.link.manifest import write_atomic
 
-EASY = ("button-press-v3", "pick-place-wall-v3")
-HARD = ("window-open-v3", "door-unlock-v3")
-GROUPS: dict[str, tuple[str, ...]] = {
-    "easy": EASY,
-    "hard": HARD,
-    "all": EASY + HARD,
-    "sweep-into": ("sweep-into-v3",),
-    "pick-place": PP_HELDOUT_TASKS,
-    "train-probe": TRAIN_PROBE_TASKS,  # new variations of training tasks, not held out
-}
-# METHOD.md's table (Meta-World v2, mujoco-py): AWDA Full-1 / T-OSIL / OSVI-WM.
-PAPER = {
-    "easy": {"awda_full1": 0.66, "t_osil": 0.50, "later_best": 0.96},
-    "hard": {"awda_full1": 0.30, "t_osil": 0.07, "later_best": 0.715},
-    "all": {"awda_full1": 0.48, "t_osil": 0.28, "later_best": 0.838},
-    # the pick-place family's held-out pair (Sawyer demos, Panda execution): no OSVI-WM
-    "pick-place": {"awda_full1": 1.00, "t_osil": 0.10},
-}
-CAVEAT = (
-    "Paper numbers: Meta-World v2 (mujoco-py), 20 episodes per task per snapshot, "
-    "standard errors over snapshots. Ours: Meta-World v3 (mujoco 3.3.0)."
-)
-PP_CAVEAT = (
-    "Pick-place: the paper's T-OSIL benchmark scenes; ours are robosuite 1.5.2's bins "
-    "scene (mujoco 3.3.0), Sawyer demos, Panda execution through awda-run."
-)
+# Report groups, the paper's numbers and their caveats come from the families: each
+# group is shown when any of its tasks ran.
+GROUPS: dict[str, tuple[str, ...]] = registry.report_groups()
+PAPER: dict[str, dict[str, float]] = registry.paper_numbers()
+CAVEATS: tuple[tuple[str, str], ...] = registry.caveats()
 
 
 def mean_se(values: list[float]) -> tuple[float, float]:
@@ -158,7 +136,7 @@ def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> 
             for ck, groups in per.items():
                 cells = ["n/a" if math.isnan(groups[g]) else f"{groups[g]:.2f}" for g in shown]
                 lines.append(f"| {ck} | " + " | ".join(cells) + " |")
-    caveats = [c for g, c in (("all", CAVEAT), ("pick-place", PP_CAVEAT)) if g in shown]
+    caveats = [c for g, c in CAVEATS if g in shown]
     lines += ["", *caveats, "", "Failure reasons:", ""]
     for m in modes:
         f = summary[m]["failures"]

@@ -7,14 +7,15 @@ camera it is evaluated with.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from awda.sim import camera as cam
+from awda.sim import physics
 from awda.sim.render import fast_renderer, matrix_of, pose_camera, render
+from awda.sim.types import DepthView, Observed, PhysicsState, Step
 
 if TYPE_CHECKING:
     from metaworld.sawyer_xyz_env import SawyerXYZEnv
@@ -23,14 +24,7 @@ THIRD_PERSON_SLOT = "corner"  # an existing world-fixed camera, re-posed to THIR
 EYE_IN_HAND = "gripperPOV"  # follows the hand, looks down; behindGripper is blocked by the arm
 
 
-@dataclass
-class DepthView:
-    """An eye-in-hand depth image with what is needed to back-project it (OpenCV axes)."""
-
-    depth: np.ndarray  # float32 [H, W], metric z-depth along the optical axis, row 0 at top
-    position: np.ndarray  # [3] camera centre in the robot frame
-    rotation: np.ndarray  # [3, 3] columns = camera x right, y down, z forward (robot frame)
-    intrinsics: tuple[float, float, float, float]  # fx, fy, cx, cy in pixels
+__all__ = ["DepthView", "Scene", "backproject_depth", "make_env", "reset_variation"]
 
 
 def make_env(task: str, seed: int) -> SawyerXYZEnv:
@@ -59,6 +53,9 @@ def reset_variation(env: SawyerXYZEnv, seed: int) -> np.ndarray:
 class Scene:
     """A task's env plus the project's third-person RGB and eye-in-hand depth renderers."""
 
+    family = "metaworld"
+    robot = "sawyer"
+
     def __init__(self, task: str, image_size: int = 112, depth_size: int = 64, seed: int = 0):
         self.task = task
         self.env = make_env(task, seed)
@@ -78,6 +75,25 @@ class Scene:
     def reset(self, seed: int) -> np.ndarray:
         """Start variation `seed`; returns the first observation."""
         return reset_variation(self.env, seed)
+
+    @property
+    def action_scale(self) -> float:
+        """Metres the mocap target moves per action unit."""
+        return float(self.env.unwrapped.action_scale)
+
+    def step(self, action: np.ndarray) -> Step:
+        obs, _, _, truncated, info = self.env.step(action)
+        return Step(obs, bool(info.get("success", False)), bool(truncated))
+
+    def observed(self, obs: np.ndarray) -> Observed:
+        """Meta-World's obs[3] is the opening, obs[4:7] the first object."""
+        return Observed(float(obs[3]), np.asarray(obs[4:7], float))
+
+    def physics_state(self) -> PhysicsState:
+        return physics.snapshot(self.data)
+
+    def restore(self, state: PhysicsState) -> None:
+        physics.restore(self.model, self.data, state)
 
     def rgb(self) -> np.ndarray:
         """Third-person RGB of the current state: uint8 [H, W, 3], upright, row 0 at top."""

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from awda.data.splits import ALL_HELDOUT_TASKS, HELDOUT_TASKS
+from awda.data.splits import ALL_HELDOUT_TASKS
 from awda.data.storage import CorruptTrajectoryError, Entry, Trajectory, TrajectoryStore
-from awda.families.pick_place.tasks import PP_HELDOUT_TASKS, is_pick_place
+from awda.families import registry
 from awda.train.augment import augment_clip, fold_into_camera, resize, to_float, to_uint8
 from awda.train.config import Config
 
@@ -214,9 +214,7 @@ class TrainPairs(torch.utils.data.Dataset):
             "trajectories": sum(map(len, self.tasks.values())),
             "demo_trajectories": sum(map(len, self.demos.values())),
             "synthesized": len(self.synth),
-            "heldout_tasks": list(
-                PP_HELDOUT_TASKS if any(map(is_pick_place, self.tasks)) else HELDOUT_TASKS
-            ),
+            "heldout_tasks": list(registry.of_tasks(list(self.tasks)).heldout),
         }
 
 

@@ -63,6 +63,7 @@ def _move(delta: np.ndarray, metres_per_unit: float, gain: float, limit: float) 
 class PickPlaceExpert:
     """A state machine over phases; call it as a rollout controller (obs, scene) -> action."""
 
+    name = "pick-place-expert"  # recorded in each trajectory's provenance
     PHASES = ("above", "descend", "centre", "close", "lift", "carry", "lower", "release", "retreat")
 
     def __init__(self, task: str, params: ExpertParams = ExpertParams()):

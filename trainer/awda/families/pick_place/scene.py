@@ -19,7 +19,6 @@ One scene per process; the robosuite env is built once (~6 s) and reset in place
 from __future__ import annotations
 
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 import mujoco
 import numpy as np
@@ -27,8 +26,9 @@ import numpy as np
 from awda.families.pick_place.camera import THIRD_PERSON
 from awda.families.pick_place.tasks import OBJECTS, parse_task
 from awda.sim import camera as cam
-from awda.sim.env import DepthView
+from awda.sim import physics
 from awda.sim.render import fast_renderer, matrix_of, pose_camera, render
+from awda.sim.types import DepthView, Observed, PhysicsState, Step
 
 PLACEMENT_MARGIN = (0.05, 0.08)  # object sampling box inset from bin 1's walls (x, y), m
 # Placements are redrawn (same seeded generator) until no two objects sit within the
@@ -80,7 +80,7 @@ def _turn_back(current: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 
 class _Stepper:
-    """Gymnasium-style `step` over the robosuite env, so `awda.data.rollout.run` applies.
+    """The 4-DOF `step` over the robosuite env.
 
     robosuite's OSC_POSITION re-targets the orientation to wherever the hand is after
     every step ("achieved" goals), so the hand tilts freely: the Sawyer's rolled ~45
@@ -93,15 +93,13 @@ class _Stepper:
 
     def __init__(self, scene: PickPlaceScene):
         self._scene = scene
-        # what `awda.eval.bridge` reads to scale the runtime's actions: metres per unit
-        self.unwrapped = SimpleNamespace(action_scale=METRES_PER_UNIT)
 
-    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+    def step(self, action: np.ndarray) -> Step:
         s = self._scene
         a = np.asarray(action, np.float64)
         rot = np.clip(_turn_back(s.eef_rotation(), s.hold_orientation) / ROT_PER_UNIT, -1, 1)
         s.rs_env.step(np.concatenate([a[:3], rot, a[3:4]]))
-        return s.observation(), 0.0, False, False, {"success": s.success()}
+        return Step(s.observation(), s.success(), False)
 
 
 def _make_env(robot: str):  # -> robosuite PickPlace subclass instance
@@ -266,10 +264,25 @@ class PickPlaceScene:
         close = (gap[..., 0] < HAND_FOOTPRINT[0]) & (gap[..., 1] < HAND_FOOTPRINT[1])
         return not close[~np.eye(len(OBJECTS), dtype=bool)].any()
 
+    # ---- the Scene interface (awda.families.scene) ----------------------------------
+    family = "pick-place"
+    action_scale = METRES_PER_UNIT
+
+    def step(self, action: np.ndarray) -> Step:
+        return self.env.step(action)
+
+    def observed(self, obs: np.ndarray) -> Observed:
+        return Observed(float(obs[3]), np.asarray(obs[4:7], float))
+
+    def physics_state(self) -> PhysicsState:
+        return physics.snapshot(self.data)
+
+    def restore(self, state: PhysicsState) -> None:
+        physics.restore(self.model, self.data, state)
+
     def observation(self) -> np.ndarray:
-        """[tcp xyz, gripper opening, target object xyz] (base frame), laid out as
-        Meta-World's obs[0:7] so the data engine and the eval bridge read it alike
-        (zeros for the object while no task is set)."""
+        """[tcp xyz, gripper opening, target object xyz] (base frame; zeros for the
+        object while no task is set), read through `observed`."""
         obj = np.zeros(3)
         if self.task is not None:
             obj = self.object_position(parse_task(self.task)[0])

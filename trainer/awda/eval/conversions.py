@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from awda.link import messages as m
-from awda.sim.env import DepthView as SimDepth
+from awda.sim.types import DepthView as SimDepth
 
 
 def camera_matrix(mat: np.ndarray) -> m.CameraMatrix:
