@@ -77,7 +77,7 @@ def _expert(task: str, seed: int):
     from metaworld.policies import ENV_POLICY_MAP
 
     from awda.data import rollout
-    from awda.sim.env import Scene
+    from awda.families.metaworld.scene import Scene
 
     policy = ENV_POLICY_MAP[task]()
     with Scene(task, image_size=32, depth_size=0) as scene:
@@ -118,7 +118,7 @@ def test_button_press_expert_never_grasps() -> None:
 
 def test_closing_on_nothing_in_sim() -> None:
     from awda.data import rollout
-    from awda.sim.env import Scene
+    from awda.families.metaworld.scene import Scene
 
     def close_in_air(obs: np.ndarray, scene) -> np.ndarray:
         return np.array([0.0, 0.0, 0.5, 1.0])  # move up, away from everything; close

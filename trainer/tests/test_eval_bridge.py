@@ -19,7 +19,7 @@ FAKE = [sys.executable, str(Path(__file__).with_name("eval_fake_runtime.py"))]
 
 @pytest.fixture(scope="module")
 def scene():
-    from awda.sim.env import Scene
+    from awda.families.metaworld.scene import Scene
 
     s = Scene("reach-v3", image_size=64, depth_size=112)
     yield s

@@ -26,7 +26,7 @@ pytestmark = pytest.mark.skipif(RUNTIME is None, reason="awda-run is not built")
 
 @pytest.fixture(scope="module")
 def scene():
-    from awda.sim.env import Scene
+    from awda.families.metaworld.scene import Scene
 
     s = Scene("pick-place-wall-v3", image_size=112, depth_size=112)
     yield s

@@ -80,7 +80,7 @@ def test_bins_and_carried_objects_in_view(scene) -> None:
 
 
 def test_eye_in_hand_depth_back_projects_onto_the_table(scene) -> None:
-    from awda.sim.env import backproject_depth
+    from awda.sim.camera import backproject_depth
 
     scene.reset(3)
     view = scene.depth()

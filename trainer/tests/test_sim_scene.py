@@ -10,7 +10,7 @@ from awda.sim import camera as cam
 
 @pytest.fixture(scope="module")
 def scene():
-    from awda.sim.env import Scene
+    from awda.families.metaworld.scene import Scene
 
     s = Scene("pick-place-v3", image_size=112, depth_size=64, seed=0)
     yield s
@@ -47,7 +47,7 @@ def test_hand_and_objects_in_view(scene) -> None:
 
 def test_eye_in_hand_depth_locates_the_puck(scene) -> None:
     from awda.data.synth import line_action
-    from awda.sim.env import backproject_depth
+    from awda.sim.camera import backproject_depth
 
     scene.reset(4)
     puck = scene.data.body("obj").xpos.copy()

@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     from awda.eval.episodes import variation_seed
     from awda.eval.expert import expert_reference
     from awda.eval.oracle import fit_oracle
-    from awda.sim.env import Scene
+    from awda.families.metaworld.scene import Scene
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--episodes", type=int, default=4)

@@ -5,12 +5,14 @@ point, and `camera_matrix` is docs/DESIGN.md's `M` for `rgb()`'s size."""
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
-import mujoco
 import numpy as np
 
-from awda.sim.types import DepthView, Observed, PhysicsState, Step
+if TYPE_CHECKING:  # kept light: the registry is read by every command's parser
+    import mujoco
+
+    from awda.sim.types import DepthView, Observed, PhysicsState, Step
 
 
 class Scene(Protocol):

@@ -1,4 +1,4 @@
-"""Simulation layer: Meta-World env factory, the project's cameras, fast renderers.
+"""Simulation layer shared by every family's scenes: cameras, renderers, physics snapshots.
 
 MuJoCo picks its GL backend when first imported, so headless EGL is chosen here, before
 any sub-module imports mujoco (an explicit MUJOCO_GL in the environment wins).

@@ -9,8 +9,12 @@ axis with +y up in the image, so an upright render needs no flip.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from awda.sim.types import DepthView
 
 # Diagonal flips applied to stored images are folded into M by pre-multiplying these.
 FLIP_NONE = np.eye(4)
@@ -114,3 +118,11 @@ def opencv_intrinsics(
     """(fx, fy, cx, cy) in pixels, OpenCV convention (pixel centres at integers)."""
     f = focal_px(fovy_deg, height)
     return f, f, (width - 1) / 2.0, (height - 1) / 2.0
+
+
+def backproject_depth(view: DepthView, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Robot-frame points of depth pixels (row, col) using the view's OpenCV intrinsics/pose."""
+    fx, fy, cx, cy = view.intrinsics
+    d = view.depth[rows, cols].astype(np.float64)
+    pc = np.stack([(cols - cx) / fx * d, (rows - cy) / fy * d, d], axis=-1)
+    return view.position + pc @ view.rotation.T

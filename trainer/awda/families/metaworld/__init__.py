@@ -14,7 +14,7 @@ HARD = ("window-open-v3", "door-unlock-v3")
 
 
 def make_scene(robot: str, task: str, image_size: int, depth_size: int) -> Scene:
-    from awda.sim.env import Scene as MetaWorldScene
+    from awda.families.metaworld.scene import Scene as MetaWorldScene
 
     return MetaWorldScene(task, image_size=image_size, depth_size=depth_size)
 

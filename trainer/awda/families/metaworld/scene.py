@@ -24,9 +24,6 @@ THIRD_PERSON_SLOT = "corner"  # an existing world-fixed camera, re-posed to THIR
 EYE_IN_HAND = "gripperPOV"  # follows the hand, looks down; behindGripper is blocked by the arm
 
 
-__all__ = ["DepthView", "Scene", "backproject_depth", "make_env", "reset_variation"]
-
-
 def make_env(task: str, seed: int) -> SawyerXYZEnv:
     """A goal-observable Meta-World env of `task` reset to variation `seed` (deterministic)."""
     from metaworld.env_dict import ALL_V3_ENVIRONMENTS_GOAL_OBSERVABLE as envs
@@ -128,11 +125,3 @@ class Scene:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def backproject_depth(view: DepthView, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """Robot-frame points of depth pixels (row, col) using the view's OpenCV intrinsics/pose."""
-    fx, fy, cx, cy = view.intrinsics
-    d = view.depth[rows, cols].astype(np.float64)
-    pc = np.stack([(cols - cx) / fx * d, (rows - cy) / fy * d, d], axis=-1)
-    return view.position + pc @ view.rotation.T
