@@ -1,5 +1,5 @@
-"""Closed-loop evaluation on held-out Meta-World tasks through the `awda-run` binary.
+"""Closed-loop evaluation on held-out tasks of any family through the `awda-run` binary.
 
-The Meta-World env is the robot; `bridge` moves its state and images to the runtime and
-the runtime's commands back. Execution logic lives in the runtime only.
+The family's simulated scene is the robot; `bridge` moves its state and images to the
+runtime and the runtime's commands back. Execution logic lives in the runtime only.
 """

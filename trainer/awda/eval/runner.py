@@ -1,4 +1,4 @@
-"""Run episodes: one Meta-World scene and one runtime process per worker process."""
+"""Run episodes: one scene (of the task's family) and one runtime process per worker process."""
 
 from __future__ import annotations
 
