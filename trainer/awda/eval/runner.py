@@ -1,4 +1,4 @@
-"""Run episodes: one Meta-World scene and one runtime process per worker process."""
+"""Run episodes: one scene (of the task's family) and one runtime process per worker process."""
 
 from __future__ import annotations
 
@@ -61,21 +61,11 @@ class EpisodeRunner:
         self.scene = None
 
     def _scene(self, task: str):
-        from awda.data.robosuite_tasks import is_pick_place
-        from awda.sim.env import Scene
+        from awda.families import registry
 
         depth = self.profile.eye_in_hand.intrinsics.width
-        if is_pick_place(task):  # one Panda scene serves every pick-place task
-            from awda.sim.robosuite_env import PickPlaceScene
-
-            if not isinstance(self.scene, PickPlaceScene):
-                self.close_scene()
-                self.scene = PickPlaceScene("panda", self.s.render_size, depth_size=depth)
-            self.scene.task = task
-            return self.scene
-        if self.scene is None or self.scene.task != task:
-            self.close_scene()
-            self.scene = Scene(task, image_size=self.s.render_size, depth_size=depth)
+        fam = registry.of_task(task)  # its executing robot; one scene per process
+        self.scene = fam.scene_for(self.scene, fam.executor, task, self.s.render_size, depth)
         return self.scene
 
     def close_scene(self) -> None:
@@ -89,7 +79,7 @@ class EpisodeRunner:
 
     def run(self, spec: EpisodeSpec) -> dict[str, Any]:
         """One episode -> its results row (pictures written as a side effect)."""
-        from awda.eval import wire
+        from awda.eval import conversions as wire
         from awda.eval.expert import expert_reference
         from awda.eval.outcome import failure_reason
 
@@ -106,11 +96,8 @@ class EpisodeRunner:
             # simulator's positions; the bound of the displacement head's correction)
             source = ref if self.s.mode == "oracle" else demo_reference(spec.demo_path)
             if self.s.mode == "shift-demo":
-                from awda.sim.env import Scene
-
-                if not isinstance(scene, Scene):
-                    raise ValueError("shift-demo reads Meta-World's object and goal only")
-                source = shifted_reference(source, scene, spec.demo_path, spec.variation)
+                read = registry_objects(spec.task)
+                source = shifted_reference(source, scene, read, spec.demo_path, spec.variation)
             oracle = fit_oracle(source, scene.camera_matrix, iters=self.s.oracle_iters)
             plan = wire.waypoints(oracle.xyz, oracle.bits)
         else:
@@ -184,20 +171,30 @@ def demo_reference(path: str | None):  # noqa: ANN201 - awda.eval.expert.Referen
     )
 
 
-def shifted_reference(demo, scene, path: str, variation: int):  # noqa: ANN001, ANN201
+def registry_objects(task: str):  # noqa: ANN201 - Callable[[Scene], np.ndarray]
+    """The task family's reader of a scene's (object, goal); refused where it has none."""
+    from awda.families import registry
+
+    family = registry.of_task(task)
+    if family.scene_objects is None:
+        raise ValueError(f"shift-demo: the {family.name} family does not say where objects are")
+    return family.scene_objects
+
+
+def shifted_reference(demo, scene, read, path: str, variation: int):  # noqa: ANN001, ANN201
     """The demo's path moved by how far the object (until the demo grasps) and the goal
-    (from then on) moved from the demo's scene to variation `variation`'s."""
+    (from then on) moved from the demo's scene to variation `variation`'s; `read` gives
+    a scene's current (object, goal)."""
     from dataclasses import replace
 
     import numpy as np
 
-    from awda.data.scene_points import settled
     from awda.data.storage import load_trajectory
 
     scene.reset(variation)
-    now = settled(scene.env)
+    now = read(scene)
     scene.reset(load_trajectory(path).seed)  # the episode resets its own variation after
-    moved = now - settled(scene.env)
+    moved = now - read(scene)
     on = np.flatnonzero(demo.attributes[:, 0])
     grasp = on[0] if len(on) else demo.num_steps
     tcp = demo.tcp.copy()

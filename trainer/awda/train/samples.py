@@ -17,9 +17,9 @@ import numpy as np
 import torch
 
 from awda.data import scene_points
-from awda.data.robosuite_tasks import PP_HELDOUT_TASKS, is_pick_place
-from awda.data.splits import ALL_HELDOUT_TASKS, HELDOUT_TASKS
+from awda.data.splits import ALL_HELDOUT_TASKS
 from awda.data.storage import CorruptTrajectoryError, Entry, Trajectory, TrajectoryStore
+from awda.families import registry
 from awda.train.augment import augment_clip, fold_into_camera, resize, to_float, to_uint8
 from awda.train.config import Config
 
@@ -144,14 +144,13 @@ def scene_delta(
 def scene_labels(
     store: TrajectoryStore, demo_store: TrajectoryStore | None, split: str
 ) -> ScenePoints:
-    """Object and goal start points of the Meta-World expert variations of one split
-    (measured once, then read from the data root); none for other families."""
+    """Object and goal start points of the expert variations of one split (measured once
+    where the task's family can, then read from the data root)."""
     if demo_store is not None:  # another robot's demos: variations are not comparable
         return {}
     variations: dict[str, set[int]] = {}
     for e in store.entries(split=split, origin="expert"):
-        if not is_pick_place(e.task):
-            variations.setdefault(e.task, set()).add(e.seed)
+        variations.setdefault(e.task, set()).add(e.seed)
     return scene_points.ensure(store.root, variations) if variations else {}
 
 
@@ -269,9 +268,7 @@ class TrainPairs(torch.utils.data.Dataset):
             "trajectories": sum(map(len, self.tasks.values())),
             "demo_trajectories": sum(map(len, self.demos.values())),
             "synthesized": len(self.synth),
-            "heldout_tasks": list(
-                PP_HELDOUT_TASKS if any(map(is_pick_place, self.tasks)) else HELDOUT_TASKS
-            ),
+            "heldout_tasks": list(registry.of_tasks(list(self.tasks)).heldout),
         }
 
 

@@ -7,30 +7,21 @@ camera it is evaluated with.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 
 from awda.sim import camera as cam
-from awda.sim.render import fast_renderer, render
+from awda.sim import physics
+from awda.sim.render import fast_renderer, matrix_of, pose_camera, render
+from awda.sim.types import DepthView, Observed, PhysicsState, Step
 
 if TYPE_CHECKING:
     from metaworld.sawyer_xyz_env import SawyerXYZEnv
 
 THIRD_PERSON_SLOT = "corner"  # an existing world-fixed camera, re-posed to THIRD_PERSON
 EYE_IN_HAND = "gripperPOV"  # follows the hand, looks down; behindGripper is blocked by the arm
-
-
-@dataclass
-class DepthView:
-    """An eye-in-hand depth image with what is needed to back-project it (OpenCV axes)."""
-
-    depth: np.ndarray  # float32 [H, W], metric z-depth along the optical axis, row 0 at top
-    position: np.ndarray  # [3] camera centre in the robot frame
-    rotation: np.ndarray  # [3, 3] columns = camera x right, y down, z forward (robot frame)
-    intrinsics: tuple[float, float, float, float]  # fx, fy, cx, cy in pixels
 
 
 def make_env(task: str, seed: int) -> SawyerXYZEnv:
@@ -59,12 +50,15 @@ def reset_variation(env: SawyerXYZEnv, seed: int) -> np.ndarray:
 class Scene:
     """A task's env plus the project's third-person RGB and eye-in-hand depth renderers."""
 
+    family = "metaworld"
+    robot = "sawyer"
+
     def __init__(self, task: str, image_size: int = 112, depth_size: int = 64, seed: int = 0):
         self.task = task
         self.env = make_env(task, seed)
         self.model: mujoco.MjModel = self.env.unwrapped.model
         self.data: mujoco.MjData = self.env.unwrapped.data
-        self.cam_id = self._pose_third_person()
+        self.cam_id = pose_camera(self.model, THIRD_PERSON_SLOT, cam.THIRD_PERSON)
         self.eih_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, EYE_IN_HAND)
         self.image_size = image_size
         self.depth_size = depth_size
@@ -73,27 +67,30 @@ class Scene:
             fast_renderer(self.model, depth_size, depth_size, depth=True) if depth_size else None
         )
         mujoco.mj_forward(self.model, self.data)
-        self.camera_matrix = cam.camera_matrix(
-            self.data.cam_xpos[self.cam_id],
-            self.data.cam_xmat[self.cam_id],
-            float(self.model.cam_fovy[self.cam_id]),
-            image_size,
-            image_size,
-        )
-
-    def _pose_third_person(self) -> int:
-        cid = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, THIRD_PERSON_SLOT)
-        spec = cam.THIRD_PERSON
-        quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, spec.rotation().reshape(-1))
-        self.model.cam_pos[cid] = spec.position()
-        self.model.cam_quat[cid] = quat
-        self.model.cam_fovy[cid] = spec.fovy
-        return cid
+        self.camera_matrix = matrix_of(self.model, self.data, self.cam_id, image_size)
 
     def reset(self, seed: int) -> np.ndarray:
         """Start variation `seed`; returns the first observation."""
         return reset_variation(self.env, seed)
+
+    @property
+    def action_scale(self) -> float:
+        """Metres the mocap target moves per action unit."""
+        return float(self.env.unwrapped.action_scale)
+
+    def step(self, action: np.ndarray) -> Step:
+        obs, _, _, truncated, info = self.env.step(action)
+        return Step(obs, bool(info.get("success", False)), bool(truncated))
+
+    def observed(self, obs: np.ndarray) -> Observed:
+        """Meta-World's obs[3] is the opening, obs[4:7] the first object."""
+        return Observed(float(obs[3]), np.asarray(obs[4:7], float))
+
+    def physics_state(self) -> PhysicsState:
+        return physics.snapshot(self.data)
+
+    def restore(self, state: PhysicsState) -> None:
+        physics.restore(self.model, self.data, state)
 
     def rgb(self) -> np.ndarray:
         """Third-person RGB of the current state: uint8 [H, W, 3], upright, row 0 at top."""
@@ -128,11 +125,3 @@ class Scene:
 
     def __exit__(self, *exc) -> None:
         self.close()
-
-
-def backproject_depth(view: DepthView, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-    """Robot-frame points of depth pixels (row, col) using the view's OpenCV intrinsics/pose."""
-    fx, fy, cx, cy = view.intrinsics
-    d = view.depth[rows, cols].astype(np.float64)
-    pc = np.stack([(cols - cx) / fx * d, (rows - cy) / fy * d, d], axis=-1)
-    return view.position + pc @ view.rotation.T
