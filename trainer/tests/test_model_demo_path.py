@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+import pytest
 import torch
 
 from awda.model.config import ModelConfig
@@ -158,3 +159,16 @@ def test_moved_head_finds_what_moved_and_the_plan_follows_it() -> None:
     torch.testing.assert_close(
         displacement(scene), torch.tensor([[[0.2, 0.1, 0.1], [0.0, -0.1, 0.0]]])
     )
+
+
+def test_the_readout_is_chosen_by_config_through_the_factory() -> None:
+    from awda.model.heads import READOUTS, build_heads
+
+    assert set(READOUTS) == {"paper", "demo_path"}
+    heads = build_heads(replace(CFG, displacement="moved"), 16, 4, 16)
+    assert heads.points is not None and heads.moved is not None
+    assert build_heads(replace(CFG, readout="paper"), 16, 4, 16).points is None
+    with pytest.raises(ValueError, match="unknown readout"):
+        WaypointNet(replace(CFG, readout="dense"))
+    with pytest.raises(ValueError, match="unknown displacement"):
+        WaypointNet(replace(CFG, displacement="flow"))

@@ -7,12 +7,9 @@ from torch import nn
 
 from awda.model.attention import NonLocalBlock, frame_causal_mask, sinusoidal_encoding
 from awda.model.config import ModelConfig
-from awda.model.demo_path import DemoPathReadout, FramePointHead, MovedHead, displacement
-from awda.model.readout import WaypointReadout
+from awda.model.demo_path import FramePointHead, MovedHead, displacement
+from awda.model.heads import build_heads
 from awda.model.trunks import build_trunk
-
-READOUTS = ("paper", "demo_path")
-DISPLACEMENTS = ("mlp", "moved")
 
 
 class WaypointNet(nn.Module):
@@ -20,8 +17,6 @@ class WaypointNet(nn.Module):
 
     def __init__(self, cfg: ModelConfig) -> None:
         super().__init__()
-        if cfg.readout not in READOUTS:
-            raise ValueError(f"unknown readout {cfg.readout!r} ({', '.join(READOUTS)})")
         self.cfg = cfg
         self.trunk = build_trunk(cfg)
         if cfg.image_size % self.trunk.stride:
@@ -41,24 +36,11 @@ class WaypointNet(nn.Module):
             NonLocalBlock(c, cfg.attn_dim, cfg.attn_heads, cfg.dropout, cfg.attn_scale)
             for _ in range(cfg.attn_layers)
         )
-        self.points: FramePointHead | None = None
-        self.moved: MovedHead | None = None
-        if cfg.readout == "demo_path":
-            if cfg.displacement not in DISPLACEMENTS:
-                raise ValueError(
-                    f"unknown displacement {cfg.displacement!r} ({', '.join(DISPLACEMENTS)})"
-                )
-            fine, moved = 2 * side, cfg.displacement == "moved"
-            self.points = FramePointHead(self.trunk.fine_channels, c, fine, fine)
-            if moved:
-                self.moved = MovedHead(self.trunk.fine_channels, c, fine, fine)
-            self.readout: nn.Module = DemoPathReadout(
-                c, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.frames, cfg.attributes, moved
-            )
-        else:
-            self.readout = WaypointReadout(
-                c, side, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.waypoints, cfg.attributes
-            )
+        heads = build_heads(cfg, c, side, self.trunk.fine_channels)
+        # attribute names fixed: they are the state dict's keys
+        self.points: FramePointHead | None = heads.points
+        self.moved: MovedHead | None = heads.moved
+        self.readout: nn.Module = heads.readout
 
     def forward(
         self, demo: torch.Tensor, obs: torch.Tensor, everything: bool = False
