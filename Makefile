@@ -1,6 +1,8 @@
 # One entry point for users and CI. Every target depends on `setup` (idempotent, fast
 # when nothing changed). Rust builds once, in release: tract is slow to build and very
-# slow when unoptimised, so tests share the release build of awda-run.
+# slow when unoptimised, so tests share the release build of awda-run. `cargo test`
+# reuses `cargo build`'s tract only while the dev-dependencies ask no other features of
+# the crates both use: .ci/features-aligned (in lint) checks that.
 SHELL := bash
 .SHELLFLAGS := -eu -o pipefail -c
 .DEFAULT_GOAL := help
@@ -51,6 +53,7 @@ test: setup lint test-rust test-python test-e2e
 
 lint: setup
 	$(CARGO) fmt --all --check
+	.ci/features-aligned
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 	$(VENV)/bin/ruff check trainer
 	$(VENV)/bin/ruff format --check trainer
