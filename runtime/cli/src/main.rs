@@ -14,31 +14,20 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 mod args;
-use args::{LinkArg, USAGE};
+use args::{BenchArgs, Cli, Command, ConvertArgs, LinkArg, ReplayArgs, ServeArgs};
 
 /// Where the profile is when `--profile` is not given.
 const DEFAULT_PROFILE: &str = "profiles/metaworld-sawyer.toml";
 
 fn main() -> ExitCode {
-    let argv: Vec<String> = std::env::args().skip(1).collect();
-    let a = match args::parse(&argv) {
-        Ok(a) => a,
-        Err(e) if e.is_empty() => {
-            println!("{USAGE}");
-            return ExitCode::SUCCESS;
-        }
-        Err(e) => {
-            eprintln!("awda-run: {e}\n{USAGE}");
-            return ExitCode::from(2);
-        }
-    };
-    log::set_level(a.level);
-    let result = match a.command.as_deref() {
-        None => serve(&a),
-        Some("replay") => replay(&a),
-        Some("bench") => run_bench(&a),
-        Some("convert") => convert(&a),
-        Some(other) => Err(format!("unknown command {other}")),
+    // --help and --version exit 0 on stdout; a usage error exits 2 on stderr
+    let cli = Cli::parse();
+    log::set_level(cli.log.level());
+    let result = match &cli.command {
+        None => serve(&cli.serve),
+        Some(Command::Replay(a)) => replay(a),
+        Some(Command::Bench(a)) => run_bench(a),
+        Some(Command::Convert(a)) => convert(a),
     };
     match result {
         Ok(code) => code,
@@ -49,8 +38,8 @@ fn main() -> ExitCode {
     }
 }
 
-fn profile_path(a: &args::Args) -> PathBuf {
-    a.profile
+fn profile_path(profile: &Option<PathBuf>) -> PathBuf {
+    profile
         .clone()
         .unwrap_or_else(|| PathBuf::from(DEFAULT_PROFILE))
 }
@@ -79,8 +68,8 @@ fn peak_rss_kib() -> Option<u64> {
     line.split_whitespace().nth(1)?.parse().ok()
 }
 
-fn serve(a: &args::Args) -> Result<ExitCode, String> {
-    let path = profile_path(a);
+fn serve(a: &ServeArgs) -> Result<ExitCode, String> {
+    let path = profile_path(&a.profile);
     let (profile, profile_text) = load_profile(&path)?;
     let model = a
         .model
@@ -160,9 +149,8 @@ fn serve(a: &args::Args) -> Result<ExitCode, String> {
     }
 }
 
-fn replay(a: &args::Args) -> Result<ExitCode, String> {
-    let file = a.file.as_deref().ok_or("replay needs a FILE")?;
-    let report = awda_run::replay::replay(file, a.model.as_deref())?;
+fn replay(a: &ReplayArgs) -> Result<ExitCode, String> {
+    let report = awda_run::replay::replay(&a.file, a.model.as_deref())?;
     println!(
         "{} frames in, {} frames out: {}",
         report.frames_in,
@@ -176,8 +164,8 @@ fn replay(a: &args::Args) -> Result<ExitCode, String> {
     })
 }
 
-fn run_bench(a: &args::Args) -> Result<ExitCode, String> {
-    let path = profile_path(a);
+fn run_bench(a: &BenchArgs) -> Result<ExitCode, String> {
+    let path = profile_path(&a.profile);
     let (profile, _) = load_profile(&path)?;
     let python = a.python.clone().or_else(|| {
         let venv = PathBuf::from(".venv/bin/python");
@@ -201,10 +189,8 @@ fn run_bench(a: &args::Args) -> Result<ExitCode, String> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn convert(a: &args::Args) -> Result<ExitCode, String> {
-    let model = a.model.as_deref().ok_or("convert needs --model")?;
-    let out = a.out.as_deref().ok_or("convert needs --out")?;
-    convert_to_nnef(model, out).map_err(|e| e.to_string())?;
-    info!("wrote {} (manifest beside it)", out.display());
+fn convert(a: &ConvertArgs) -> Result<ExitCode, String> {
+    convert_to_nnef(&a.model, &a.out).map_err(|e| e.to_string())?;
+    info!("wrote {} (manifest beside it)", a.out.display());
     Ok(ExitCode::SUCCESS)
 }
