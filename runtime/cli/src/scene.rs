@@ -1,5 +1,6 @@
 //! A synthetic eye-in-hand depth image (table and one box) for benchmarks and tests.
 
+use awda_core::EyeInHand;
 use awda_schema::{Intrinsics, Pose, Vec3};
 
 /// Renders z-depth (f32 LE metres) of the table at z = 0 with a box of the given centre,
@@ -11,7 +12,8 @@ pub fn render_box(
     half: [f32; 2],
     top: f32,
 ) -> Vec<u8> {
-    let (r, o) = (pose.rotation, pose.position);
+    let camera = EyeInHand::new(pose);
+    let o = camera.origin();
     let lo = [centre[0] - half[0], centre[1] - half[1], 0.0];
     let hi = [centre[0] + half[0], centre[1] + half[1], top];
     let mut out = Vec::with_capacity(k.width as usize * k.height as usize * 4);
@@ -22,8 +24,7 @@ pub fn render_box(
                 (row as f32 + 0.5 - k.cy) / k.fy,
                 1.0,
             ];
-            let d: Vec3 =
-                core::array::from_fn(|i| r[i][0] * q[0] + r[i][1] * q[1] + r[i][2] * q[2]);
+            let d: Vec3 = camera.rotate(q);
             let mut best = 113.0f32;
             if d[2] < 0.0 {
                 best = best.min(-o[2] / d[2]);

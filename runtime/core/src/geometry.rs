@@ -2,6 +2,7 @@
 //! to robot-frame points.
 
 use awda_schema::{CameraMatrix, Intrinsics, Pose, Vec3};
+use nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 
 /// Relative tolerance under which two camera matrices count as the same camera.
 ///
@@ -9,26 +10,35 @@ use awda_schema::{CameraMatrix, Intrinsics, Pose, Vec3};
 /// moved or re-zoomed camera differs by far more than 1e-3.
 const CAMERA_TOLERANCE: f64 = 1e-3;
 
+/// A pivot of `M`'s LU decomposition under this fraction of its largest entry makes `M`
+/// count as singular.
+const SINGULAR: f64 = 1e-12;
+
 /// A third-person camera ready for back-projection: `M` and its inverse.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CameraModel {
-    matrix: [[f64; 4]; 4],
-    inverse: [[f64; 4]; 4],
+    matrix: Matrix4<f64>,
+    inverse: Matrix4<f64>,
 }
 
 impl CameraModel {
-    /// Inverts `M` once per episode; `None` when it is non-finite or singular.
+    /// Inverts `M` once per episode (LU with partial pivoting); `None` when it is
+    /// non-finite or (nearly) singular.
     pub fn new(m: &CameraMatrix) -> Option<Self> {
         if !m.is_finite() {
             return None;
         }
-        let mut matrix = [[0.0f64; 4]; 4];
-        for (row, src) in matrix.iter_mut().zip(m.0.iter()) {
-            for (x, &s) in row.iter_mut().zip(src.iter()) {
-                *x = s as f64;
-            }
+        // the wire's rows are nalgebra's columns: transpose to row-major meaning
+        let matrix = Matrix4::from(m.0).transpose().cast::<f64>();
+        let scale = matrix.amax();
+        if scale == 0.0 {
+            return None;
         }
-        let inverse = invert4(&matrix)?;
+        let lu = matrix.lu();
+        if lu.u().diagonal().iter().any(|p| p.abs() < SINGULAR * scale) {
+            return None;
+        }
+        let inverse = lu.try_inverse()?;
         Some(Self { matrix, inverse })
     }
 
@@ -40,27 +50,23 @@ impl CameraModel {
             return None;
         }
         let (u, v, w) = (u as f64, v as f64, w as f64);
-        let h = mul4(&self.inverse, [u * w, v * w, w, 1.0]);
+        let h = self.inverse * Vector4::new(u * w, v * w, w, 1.0);
         // An affine M gives h[3] = 1; divide anyway so a projective M also works.
-        if h[3].abs() < 1e-12 {
+        if h.w.abs() < 1e-12 {
             return None;
         }
-        let p = [
-            (h[0] / h[3]) as f32,
-            (h[1] / h[3]) as f32,
-            (h[2] / h[3]) as f32,
-        ];
-        p.iter().all(|x| x.is_finite()).then_some(p)
+        let p: Vector3<f32> = (h.xyz() / h.w).cast();
+        p.iter().all(|x| x.is_finite()).then_some(p.into())
     }
 
     /// `(u, v, w)` of a robot-frame point (the inverse of [`Self::back_project`]).
     pub fn project(&self, p: Vec3) -> Option<[f32; 3]> {
-        let h = mul4(&self.matrix, [p[0] as f64, p[1] as f64, p[2] as f64, 1.0]);
-        let w = h[2] / h[3];
+        let h = self.matrix * Vector3::from(p).cast::<f64>().push(1.0);
+        let w = h.z / h.w;
         if !(w.is_finite() && w > 0.0) {
             return None;
         }
-        Some([(h[0] / h[3] / w) as f32, (h[1] / h[3] / w) as f32, w as f32])
+        Some([(h.x / h.w / w) as f32, (h.y / h.w / w) as f32, w as f32])
     }
 }
 
@@ -77,67 +83,60 @@ pub fn camera_differs(robot: &CameraMatrix, trained: &[[f64; 4]; 4]) -> bool {
         })
 }
 
+/// An eye-in-hand camera's pose as a rigid transform, camera frame to robot frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EyeInHand {
+    rotation: Matrix3<f32>,
+    position: Vector3<f32>,
+}
+
+impl EyeInHand {
+    /// The transform of `pose` (`p = position + rotation · q`).
+    #[inline]
+    pub fn new(pose: &Pose) -> Self {
+        Self {
+            // `rotation` is row-major, nalgebra's arrays are columns
+            rotation: Matrix3::from(pose.rotation).transpose(),
+            position: Vector3::from(pose.position),
+        }
+    }
+
+    /// The robot-frame point of camera-frame point `q`.
+    #[inline]
+    pub fn to_robot(&self, q: Vec3) -> Vec3 {
+        (self.position + self.rotation * Vector3::from(q)).into()
+    }
+
+    /// The robot-frame direction of camera-frame direction `q` (rotation only).
+    #[inline]
+    pub fn rotate(&self, q: Vec3) -> Vec3 {
+        (self.rotation * Vector3::from(q)).into()
+    }
+
+    /// The camera's origin in the robot frame.
+    #[inline]
+    pub fn origin(&self) -> Vec3 {
+        self.position.into()
+    }
+}
+
 /// Robot-frame point of eye-in-hand pixel `(col, row)` at z-depth `depth` (metres).
 ///
 /// Camera axes are OpenCV's (x right, y down, z forward) and the pixel centre is
-/// `(col + 0.5, row + 0.5)`; `pose` maps camera points into the robot frame.
+/// `(col + 0.5, row + 0.5)`; `camera` maps camera points into the robot frame.
 #[inline]
-pub fn pixel_to_robot(k: &Intrinsics, pose: &Pose, col: usize, row: usize, depth: f32) -> Vec3 {
-    let q = [
+pub fn pixel_to_robot(
+    k: &Intrinsics,
+    camera: &EyeInHand,
+    col: usize,
+    row: usize,
+    depth: f32,
+) -> Vec3 {
+    camera.to_robot([
         (col as f32 + 0.5 - k.cx) / k.fx * depth,
         (row as f32 + 0.5 - k.cy) / k.fy * depth,
         depth,
-    ];
-    let r = &pose.rotation;
-    let mut p = pose.position;
-    for (i, pi) in p.iter_mut().enumerate() {
-        *pi += r[i][0] * q[0] + r[i][1] * q[1] + r[i][2] * q[2];
-    }
-    p
-}
-
-fn mul4(m: &[[f64; 4]; 4], x: [f64; 4]) -> [f64; 4] {
-    let mut y = [0.0; 4];
-    for (yi, row) in y.iter_mut().zip(m.iter()) {
-        *yi = row.iter().zip(x.iter()).map(|(a, b)| a * b).sum();
-    }
-    y
-}
-
-/// Gauss-Jordan inversion with partial pivoting; `None` when (nearly) singular.
-fn invert4(m: &[[f64; 4]; 4]) -> Option<[[f64; 4]; 4]> {
-    let mut a = *m;
-    let mut inv = [[0.0; 4]; 4];
-    for (i, row) in inv.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    let scale = m.iter().flatten().fold(0.0f64, |s, x| s.max(x.abs()));
-    if scale == 0.0 {
-        return None;
-    }
-    for col in 0..4 {
-        let pivot = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[pivot][col].abs() < 1e-12 * scale {
-            return None;
-        }
-        a.swap(col, pivot);
-        inv.swap(col, pivot);
-        let p = a[col][col];
-        for j in 0..4 {
-            a[col][j] /= p;
-            inv[col][j] /= p;
-        }
-        for i in 0..4 {
-            if i != col {
-                let f = a[i][col];
-                for j in 0..4 {
-                    a[i][j] -= f * a[col][j];
-                    inv[i][j] -= f * inv[col][j];
-                }
-            }
-        }
-    }
-    Some(inv)
+    ])
 }
 
 #[cfg(test)]
@@ -211,13 +210,14 @@ mod tests {
             rotation: [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]],
         };
         // the pixel right of and below the centre: camera x > 0, y > 0 → world x up, y down
-        let p = pixel_to_robot(&k, &pose, 56, 56, 0.3);
+        let cam = EyeInHand::new(&pose);
+        let p = pixel_to_robot(&k, &cam, 56, 56, 0.3);
         let off = 0.5 / 56.0 * 0.3;
         assert!((p[0] - (0.1 + off)).abs() < 1e-6);
         assert!((p[1] - (0.6 - off)).abs() < 1e-6);
         assert!(p[2].abs() < 1e-6);
         // the top-left corner pixel looks 45° to the left and forward (up the image)
-        let p = pixel_to_robot(&k, &pose, 0, 0, 0.3);
+        let p = pixel_to_robot(&k, &cam, 0, 0, 0.3);
         assert!((p[0] - (0.1 - 0.3 + 0.5 / 56.0 * 0.3)).abs() < 1e-5);
         assert!((p[1] - (0.6 + 0.3 - 0.5 / 56.0 * 0.3)).abs() < 1e-5);
     }

@@ -23,7 +23,7 @@ pub mod sampling;
 pub mod table;
 
 pub use executor::{Executor, ExecutorEvent};
-pub use geometry::{camera_differs, pixel_to_robot, CameraModel};
+pub use geometry::{camera_differs, pixel_to_robot, CameraModel, EyeInHand};
 pub use localise::{LocaliseError, Localiser, ObjectFix};
 pub use plan::{plan_from_output, prepare_plan, PlanError, PreparedPlan};
 pub use primitive::Limits;

@@ -16,7 +16,7 @@
 //! reference point in the robot frame when the caller has one (the grasp's last fix, or
 //! the plan's grasp point) rather than the one nearest the image centre.
 
-use crate::geometry::pixel_to_robot;
+use crate::geometry::{pixel_to_robot, EyeInHand};
 use awda_schema::image::ImageError;
 use awda_schema::limits::MAX_DEPTH_PIXELS;
 use awda_schema::profile::DepthLimits;
@@ -122,13 +122,14 @@ impl Localiser {
         }
         let (w, h) = (depth.width as usize, depth.height as usize);
         let table_floor = limits.table_height + limits.min_object_height;
+        let camera = EyeInHand::new(&obs.pose);
         let point_at = |i: usize| -> Option<Vec3> {
             let (col, row) = (i % w, i / w);
             let d = depth.metres(col, row)?;
             if d > limits.max_range {
                 return None;
             }
-            let p = pixel_to_robot(k, &obs.pose, col, row, d);
+            let p = pixel_to_robot(k, &camera, col, row, d);
             (p[2] > table_floor && p[2] < ceiling).then_some(p)
         };
         // Pass 1: the candidates, and their height histogram for the support.

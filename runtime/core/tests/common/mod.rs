@@ -2,7 +2,7 @@
 //! kinematic stand-in for the simulated robot.
 #![allow(dead_code)]
 
-use awda_core::{Executor, Limits, TransitionTable};
+use awda_core::{Executor, EyeInHand, Limits, TransitionTable};
 use awda_schema::message::{Command, State};
 use awda_schema::{DepthObservation, DepthUnit, DepthView, Intrinsics, Pose, RobotProfile, Vec3};
 
@@ -59,8 +59,8 @@ pub fn camera_pose(tcp: Vec3) -> Pose {
 /// that miss everything within `horizon` read [`BACKGROUND`].
 pub fn render(k: &Intrinsics, pose: &Pose, blocks: &[Block], table: Option<f32>) -> Vec<u8> {
     let mut out = Vec::with_capacity(k.width as usize * k.height as usize * 4);
-    let r = pose.rotation;
-    let o = pose.position;
+    let camera = EyeInHand::new(pose);
+    let o = camera.origin();
     for row in 0..k.height as usize {
         for col in 0..k.width as usize {
             let q = [
@@ -69,8 +69,7 @@ pub fn render(k: &Intrinsics, pose: &Pose, blocks: &[Block], table: Option<f32>)
                 1.0,
             ];
             // world direction per unit of z-depth
-            let d: Vec3 =
-                core::array::from_fn(|i| r[i][0] * q[0] + r[i][1] * q[1] + r[i][2] * q[2]);
+            let d: Vec3 = camera.rotate(q);
             let mut best = BACKGROUND;
             if let Some(z) = table {
                 if d[2] < 0.0 {
