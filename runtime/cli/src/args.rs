@@ -117,7 +117,7 @@ const SERVE_FLAGS: [&str; 7] = [
     "token-file",
 ];
 
-const DEFAULT_PROFILE_HELP: &str = "[default: profiles/metaworld-sawyer.toml]";
+const DEFAULT_PROFILE_HELP: &str = "The robot profile [default: profiles/metaworld-sawyer.toml]";
 
 fn path(name: &'static str, value: &'static str, help: &'static str) -> Arg {
     Arg::new(name)
@@ -141,12 +141,17 @@ fn model(help: &'static str) -> Arg {
 }
 
 fn profile() -> Arg {
-    path("profile", "P.toml", "The robot profile").long_help(DEFAULT_PROFILE_HELP)
+    path("profile", "P.toml", DEFAULT_PROFILE_HELP)
 }
 
 /// The clap definition of the command line.
 pub fn command() -> clap::Command {
-    let global = |a: Arg| a.global(true).action(ArgAction::SetTrue);
+    // listed after each mode's own flags
+    let global = |a: Arg| {
+        a.global(true)
+            .action(ArgAction::SetTrue)
+            .display_order(1000)
+    };
     clap::Command::new("awda-run")
         .version(env!("CARGO_PKG_VERSION"))
         .about("The AWDA runtime: serves a robot over the awda-schema protocol")
@@ -238,10 +243,11 @@ pub fn command() -> clap::Command {
                     "30",
                     "Inference runs timed per runtime (at least 1)",
                 ))
-                .arg(
-                    path("python", "PY", "The Python with onnxruntime")
-                        .long_help("[default: .venv/bin/python when it exists]"),
-                )
+                .arg(path(
+                    "python",
+                    "PY",
+                    "The Python with onnxruntime [default: .venv/bin/python when it exists]",
+                ))
                 .arg(path("json", "FILE", "Also write the report to this file")),
         )
         .subcommand(
