@@ -7,7 +7,6 @@ pub mod log;
 pub mod profile;
 pub mod record;
 pub mod replay;
-pub mod scene;
 pub mod serve;
 pub mod session;
 pub mod tcp;

@@ -2,8 +2,8 @@
 //! session, encode the Command frame) allocates nothing after start-up, with and without
 //! grasp localisation. A counting global allocator proves it.
 
-use awda_run::scene::{camera_pose, render_box};
 use awda_run::session::Session;
+use awda_scene::{camera_pose, render, Block};
 use awda_schema::limits::{MAX_FRAME_BYTES, MAX_PAYLOAD_BYTES};
 use awda_schema::message::{EpisodeStart, Hello, State};
 use awda_schema::{
@@ -57,7 +57,12 @@ fn wire_control_steps_allocate_nothing() {
     let tcp = [0.0, 0.7, 0.17];
     let pose = camera_pose(tcp, &p.eye_in_hand.mount);
     let object = [pose.position[0] + 0.03, pose.position[1]];
-    let data = render_box(&k, &pose, object, [0.02, 0.02], 0.04);
+    let data = render(
+        &k,
+        &pose,
+        &[Block::on_table(object, [0.02, 0.02], 0.04)],
+        Some(0.0),
+    );
     for (localise, plan_point, attr) in [
         (false, [0.4, 0.9, 0.3], 0u8),
         (true, [object[0], object[1], 0.02], 1),

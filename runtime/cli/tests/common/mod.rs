@@ -3,7 +3,7 @@
 //! and the messages of an episode.
 #![allow(dead_code)]
 
-use awda_run::scene::{camera_pose, render_box};
+use awda_scene::{camera_pose, render, Block};
 use awda_schema::message::*;
 use awda_schema::{
     decode_frame, encode_frame, AttributeMask, CameraMatrix, DepthObservation, DepthUnit,
@@ -185,7 +185,8 @@ pub fn drive(robot: &mut Robot<impl Write>, steps: u32) -> Vec<Command> {
     let mut out = Vec::new();
     for step in 0..steps {
         let pose = camera_pose(tcp, &p.eye_in_hand.mount);
-        let data = render_box(&k, &pose, [0.02, 0.7], [0.02, 0.02], 0.04);
+        let block = Block::on_table([0.02, 0.7], [0.02, 0.02], 0.04);
+        let data = render(&k, &pose, &[block], Some(0.0));
         let depth = want.then_some(DepthObservation {
             depth: DepthView {
                 width: k.width,

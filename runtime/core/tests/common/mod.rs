@@ -1,8 +1,8 @@
-//! Test fixtures: the Sawyer profile, a synthetic eye-in-hand depth renderer and a
-//! kinematic stand-in for the simulated robot.
+//! Test fixtures: the Sawyer profile, the synthetic eye-in-hand depth scene (`awda-scene`)
+//! and a kinematic stand-in for the simulated robot.
 #![allow(dead_code)]
 
-use awda_core::{Executor, EyeInHand, Limits, TransitionTable};
+use awda_core::{Executor, Limits, TransitionTable};
 use awda_schema::message::{Command, State};
 use awda_schema::{DepthObservation, DepthUnit, DepthView, Intrinsics, Pose, RobotProfile, Vec3};
 
@@ -26,80 +26,12 @@ pub fn executor() -> Executor {
     )
 }
 
-/// An axis-aligned box standing on the table.
-#[derive(Clone, Copy, Debug)]
-pub struct Block {
-    /// Centre x, y.
-    pub centre: [f32; 2],
-    /// Half sizes in x, y.
-    pub half: [f32; 2],
-    /// Bottom height (0: standing on the table; above it: floating, like a finger).
-    pub bottom: f32,
-    /// Top height.
-    pub top: f32,
-}
-
-/// Depth beyond the scene (MuJoCo's background reads ~113 m).
-pub const BACKGROUND: f32 = 113.0;
+#[allow(unused_imports)] // each test binary uses its own share of the fixtures
+pub use awda_scene::{render, Block, BACKGROUND};
 
 /// The eye-in-hand pose for a tool centre point, from the profile's mount.
 pub fn camera_pose(tcp: Vec3) -> Pose {
-    let m = profile().eye_in_hand.mount;
-    Pose {
-        position: [
-            tcp[0] + m.position[0],
-            tcp[1] + m.position[1],
-            tcp[2] + m.position[2],
-        ],
-        rotation: m.rotation,
-    }
-}
-
-/// Renders z-depth (metres, f32 LE) of a table at z = `table` with boxes on it; rays
-/// that miss everything within `horizon` read [`BACKGROUND`].
-pub fn render(k: &Intrinsics, pose: &Pose, blocks: &[Block], table: Option<f32>) -> Vec<u8> {
-    let mut out = Vec::with_capacity(k.width as usize * k.height as usize * 4);
-    let camera = EyeInHand::new(pose);
-    let o = camera.origin();
-    for row in 0..k.height as usize {
-        for col in 0..k.width as usize {
-            let q = [
-                (col as f32 + 0.5 - k.cx) / k.fx,
-                (row as f32 + 0.5 - k.cy) / k.fy,
-                1.0,
-            ];
-            // world direction per unit of z-depth
-            let d: Vec3 = camera.rotate(q);
-            let mut best = BACKGROUND;
-            if let Some(z) = table {
-                if d[2] < 0.0 {
-                    best = best.min((z - o[2]) / d[2]);
-                }
-            }
-            for b in blocks {
-                let lo = [b.centre[0] - b.half[0], b.centre[1] - b.half[1], b.bottom];
-                let hi = [b.centre[0] + b.half[0], b.centre[1] + b.half[1], b.top];
-                let (mut t0, mut t1) = (0.0f32, f32::INFINITY);
-                let mut hit = true;
-                for i in 0..3 {
-                    if d[i].abs() < 1e-9 {
-                        if o[i] < lo[i] || o[i] > hi[i] {
-                            hit = false;
-                        }
-                        continue;
-                    }
-                    let (a, c) = ((lo[i] - o[i]) / d[i], (hi[i] - o[i]) / d[i]);
-                    t0 = t0.max(a.min(c));
-                    t1 = t1.min(a.max(c));
-                }
-                if hit && t0 <= t1 {
-                    best = best.min(t0);
-                }
-            }
-            out.extend_from_slice(&best.to_le_bytes());
-        }
-    }
-    out
+    awda_scene::camera_pose(tcp, &profile().eye_in_hand.mount)
 }
 
 /// A depth observation borrowing `data`.
