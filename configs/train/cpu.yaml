@@ -1,7 +1,8 @@
 # `make train`: the `hour` data set, then 60 minutes of training on 2 cores. The demo-path
 # readout (model/demo_path.py): the tool's path read out of the demo frames (supervised by
 # the recorded states), mixed per waypoint, moved by the object's / goal's displacement
-# and corrected from o1. The first 10 minutes train the frame head alone; "object in
+# (dense heatmaps over demo frame 0, o1 and their difference; supervised by the recorded
+# object and goal positions) and corrected from o1. The first 10 minutes train the frame head alone; "object in
 # gripper" is weighted up (held frames are ~13 % of all). One crop/translate for demo and
 # o1, no flips, bf16 autocast. The paper's readout on this trunk: `cpu-paper`.
 preset: cpu
@@ -23,7 +24,7 @@ model:
   image_size: 96
   frames: 10
   readout: demo_path
-  displacement: mlp
+  displacement: moved
 augment:
   shared_geometry: true
   flip_h: 0.0
@@ -37,3 +38,4 @@ loss:
   grip_weight: 1.0
   grip_pos_weight: 3.0
   delta_weight: 2.0
+  scene_weight: 2.0
