@@ -40,14 +40,14 @@ def _demo_path(cfg: ModelConfig, channels: int, side: int, fine_channels: int) -
     if cfg.displacement not in DISPLACEMENTS:
         raise ValueError(f"unknown displacement {cfg.displacement!r} ({', '.join(DISPLACEMENTS)})")
     fine, moved = 2 * side, cfg.displacement == "moved"
+    # built in this order (points, moved, readout): it fixes how the seed initialises
+    # them, so a preset retrains the model its run recorded
+    points = FramePointHead(fine_channels, channels, fine, fine)
+    mover = MovedHead(fine_channels, channels, fine, fine) if moved else None
     readout = DemoPathReadout(
         channels, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.frames, cfg.attributes, moved
     )
-    return Heads(
-        readout,
-        points=FramePointHead(fine_channels, channels, fine, fine),
-        moved=MovedHead(fine_channels, channels, fine, fine) if moved else None,
-    )
+    return Heads(readout, points=points, moved=mover)
 
 
 READOUTS: dict[str, Callable[[ModelConfig, int, int, int], Heads]] = {
