@@ -142,17 +142,24 @@ def test_demo_path_readout_trains_on_its_point_labels(data: Path, tmp_path: Path
 
 
 def test_frames_first_phase_then_the_plan_with_its_displacement_labels(
-    data: Path, tmp_path: Path
+    data: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The first seconds train the frame head alone (no plan loss logged), then the whole
-    model with the displacement loss; the log's columns stay aligned across the phases."""
+    """The first minutes train the frame head alone (no plan loss logged), then the whole
+    model with the displacement loss; the log's columns stay aligned across the phases.
+    The loop's clock ticks 0.1 s per reading, so the switch does not depend on the box."""
+    import types
+
+    from awda.train import loop
+
+    clock = iter(range(10**9))
+    monkeypatch.setattr(loop, "time", types.SimpleNamespace(perf_counter=lambda: next(clock) / 10))
     over = [
         f"data.root={data}",
         "model.readout=demo_path",
         "augment.shared_geometry=true",
         "steps=40",
         "log_every=2",
-        "frames_first_minutes=0.05",
+        "frames_first_minutes=0.1",
         "loss.delta_weight=2",
         "model.displacement=moved",
         "loss.scene_weight=1",
