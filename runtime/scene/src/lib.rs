@@ -3,7 +3,7 @@
 //! `awda-run bench` render with it, so they all see the same scene.
 
 use awda_core::EyeInHand;
-use awda_schema::{Intrinsics, Pose, Vec3};
+use awda_schema::{DepthObservation, DepthUnit, DepthView, Intrinsics, Pose, Vec3};
 
 /// Depth beyond the scene (MuJoCo's background reads ~113 m).
 pub const BACKGROUND: f32 = 113.0;
@@ -30,6 +30,19 @@ impl Block {
             bottom: 0.0,
             top,
         }
+    }
+}
+
+/// A depth observation (metres) of a `k`-sized image borrowing `data`, seen from `pose`.
+pub fn observation<'a>(k: &Intrinsics, pose: Pose, data: &'a [u8]) -> DepthObservation<'a> {
+    DepthObservation {
+        depth: DepthView {
+            width: k.width,
+            height: k.height,
+            unit: DepthUnit::Metres,
+            data,
+        },
+        pose,
     }
 }
 

@@ -2,12 +2,10 @@
 
 use super::{plan_of, stats};
 use awda_core::{Executor, Limits, TransitionTable};
-use awda_scene::{camera_pose, render, Block};
+use awda_scene::{camera_pose, observation, render, Block};
 use awda_schema::limits::{MAX_FRAME_BYTES, MAX_PAYLOAD_BYTES};
 use awda_schema::message::State;
-use awda_schema::{
-    decode_frame, encode_frame, DepthObservation, DepthUnit, DepthView, Message, RobotProfile,
-};
+use awda_schema::{decode_frame, encode_frame, Message, RobotProfile};
 use serde_json::Value;
 use std::time::Instant;
 
@@ -39,15 +37,7 @@ pub(super) fn control_steps(
     } else {
         plan_of(&[([0.4, 0.9, 0.3], 0)])
     };
-    let depth = localise.then_some(DepthObservation {
-        depth: DepthView {
-            width: k.width,
-            height: k.height,
-            unit: DepthUnit::Metres,
-            data: &data,
-        },
-        pose,
-    });
+    let depth = localise.then_some(observation(&k, pose, &data));
     let state = State {
         step: 0,
         tcp,

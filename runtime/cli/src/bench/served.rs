@@ -2,9 +2,9 @@
 
 use super::{noise, plan_of};
 use awda_infer::{LoadOptions, Model};
-use awda_scene::{camera_pose, render, Block};
+use awda_scene::{camera_pose, observation, render, Block};
+use awda_schema::encode_frame;
 use awda_schema::limits::{MAX_FRAME_BYTES, MAX_PAYLOAD_BYTES};
-use awda_schema::{encode_frame, DepthObservation, DepthUnit, DepthView};
 use serde_json::{json, Value};
 
 use super::BenchOptions;
@@ -87,15 +87,7 @@ pub(super) fn served_peak_memory(opts: &BenchOptions) -> Result<Value, String> {
     let under = Block::on_table([pose.position[0], pose.position[1]], [0.02, 0.02], 0.04);
     let data = render(&k, &pose, &[under], Some(0.0));
     for step in 0..200 {
-        let depth = DepthObservation {
-            depth: DepthView {
-                width: k.width,
-                height: k.height,
-                unit: DepthUnit::Metres,
-                data: &data,
-            },
-            pose,
-        };
+        let depth = observation(&k, pose, &data);
         push(&Message::State(State {
             step,
             tcp,

@@ -3,11 +3,11 @@
 //! and the messages of an episode.
 #![allow(dead_code)]
 
-use awda_scene::{camera_pose, render, Block};
+use awda_scene::{camera_pose, observation, render, Block};
 use awda_schema::message::*;
 use awda_schema::{
-    decode_frame, encode_frame, AttributeMask, CameraMatrix, DepthObservation, DepthUnit,
-    DepthView, FrameReader, Message, Plan, Push, RobotProfile, Status, Waypoint, PROTOCOL_VERSION,
+    decode_frame, encode_frame, AttributeMask, CameraMatrix, FrameReader, Message, Plan, Push,
+    RobotProfile, Status, Waypoint, PROTOCOL_VERSION,
 };
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
@@ -187,15 +187,7 @@ pub fn drive(robot: &mut Robot<impl Write>, steps: u32) -> Vec<Command> {
         let pose = camera_pose(tcp, &p.eye_in_hand.mount);
         let block = Block::on_table([0.02, 0.7], [0.02, 0.02], 0.04);
         let data = render(&k, &pose, &[block], Some(0.0));
-        let depth = want.then_some(DepthObservation {
-            depth: DepthView {
-                width: k.width,
-                height: k.height,
-                unit: DepthUnit::Metres,
-                data: &data,
-            },
-            pose,
-        });
+        let depth = want.then_some(observation(&k, pose, &data));
         robot.send(&Message::State(State {
             step,
             tcp,

@@ -4,7 +4,7 @@
 
 use awda_core::{Executor, Limits, TransitionTable};
 use awda_schema::message::{Command, State};
-use awda_schema::{DepthObservation, DepthUnit, DepthView, Intrinsics, Pose, RobotProfile, Vec3};
+use awda_schema::{Pose, RobotProfile, Vec3};
 
 /// The shipped Meta-World Sawyer profile.
 pub fn profile() -> RobotProfile {
@@ -27,24 +27,11 @@ pub fn executor() -> Executor {
 }
 
 #[allow(unused_imports)] // each test binary uses its own share of the fixtures
-pub use awda_scene::{render, Block, BACKGROUND};
+pub use awda_scene::{observation, render, Block, BACKGROUND};
 
 /// The eye-in-hand pose for a tool centre point, from the profile's mount.
 pub fn camera_pose(tcp: Vec3) -> Pose {
     awda_scene::camera_pose(tcp, &profile().eye_in_hand.mount)
-}
-
-/// A depth observation borrowing `data`.
-pub fn observation<'a>(k: &Intrinsics, pose: Pose, data: &'a [u8]) -> DepthObservation<'a> {
-    DepthObservation {
-        depth: DepthView {
-            width: k.width,
-            height: k.height,
-            unit: DepthUnit::Metres,
-            data,
-        },
-        pose,
-    }
 }
 
 /// A kinematic robot: the tool centre point moves by the commanded delta times the
