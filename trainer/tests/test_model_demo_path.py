@@ -172,3 +172,44 @@ def test_the_readout_is_chosen_by_config_through_the_factory() -> None:
         WaypointNet(replace(CFG, readout="dense"))
     with pytest.raises(ValueError, match="unknown displacement"):
         WaypointNet(replace(CFG, displacement="flow"))
+
+
+def test_the_displacement_gate_scales_the_moves_and_leaves_the_rest_as_it_was(tmp_path) -> None:
+    """`displacement_gate`: the plan follows gate * move; the gate starts open (0.88) for
+    every input, and adding it draws nothing from the seed (every other weight as before)."""
+    from awda.export.manifest import build_manifest
+    from awda.export.onnx_export import export_onnx
+    from awda.model.demo_path import MovedHead, displacement
+
+    cfg = replace(CFG, displacement="moved")
+    torch.manual_seed(3)
+    plain = WaypointNet(cfg).eval()
+    torch.manual_seed(3)
+    gated = WaypointNet(replace(cfg, displacement_gate=True)).eval()
+    extra = {"moved.gate.weight", "moved.gate.bias"}
+    plain_sd, gated_sd = plain.state_dict(), gated.state_dict()
+    assert set(gated_sd) - set(plain_sd) == extra
+    for key, value in plain_sd.items():
+        torch.testing.assert_close(gated_sd[key], value, rtol=0, atol=0)
+    demo, obs = torch.rand(2, 4, 32, 32, 3), torch.rand(2, 32, 32, 3)
+    out = gated(demo, obs, everything=True)
+    start = torch.sigmoid(torch.tensor(MovedHead.GATE_START))
+    torch.testing.assert_close(out["gate"], start.expand(2, 2))
+    torch.testing.assert_close(out["delta"][:, 0], displacement(out["scene"], out["gate"]))
+    torch.testing.assert_close(out["scene"], plain(demo, obs, everything=True)["scene"])
+    with torch.no_grad():  # a closed goal gate: the held waypoints keep the demo's goal
+        gated.moved.gate.bias[1] = -50.0
+    shut = gated(demo, obs, everything=True)
+    assert shut["delta"][:, :, 1].abs().max() < 1e-12
+    manifest = build_manifest(
+        cfg,
+        model_id="gate-test",
+        preset="quick",
+        camera=np.eye(4).tolist(),
+        config_hash="cd" * 8,
+        attributes=["object_in_gripper"],
+        data={"tasks": 1, "trajectories": 2, "synthesized": 0, "heldout_tasks": []},
+    )
+    assert export_onnx(gated, tmp_path / "gated.onnx", manifest)["max_abs_error"] < 1e-4
+    with pytest.raises(ValueError, match="displacement_gate needs"):
+        WaypointNet(replace(CFG, displacement_gate=True))

@@ -34,6 +34,9 @@ class ModelConfig:
     # regressed from o1's attended tokens; "moved": soft-argmax heatmaps over demo frame 0,
     # o1 and their difference (model/demo_path.py `MovedHead`).
     displacement: str = "mlp"
+    # "moved" only: a learnt gate (0..1) per move, so a move the heatmaps cannot see (an
+    # invisible goal site) shrinks towards the demo's own path instead of adding noise.
+    displacement_gate: bool = False
     # Fixed (not data-derived) so held-out tasks can never leak into them.
     mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])
     std: list[float] = field(default_factory=lambda: [0.229, 0.224, 0.225])

@@ -60,11 +60,18 @@ class MovedHead(nn.Module):
     """Demo frame 0 and o1 (fine and coarse maps of each, and their difference) -> where the
     object and the goal were and are: [N, 4, 3] (u, v, w) of object then, object now, goal
     then, goal now. Dense and translation-equivariant: each point is a soft-argmax over the
-    stride-8 map, so "what moved between the two scenes" is a local cue, not a regression."""
+    stride-8 map, so "what moved between the two scenes" is a local cue, not a regression.
+
+    With `gated`, also [N, 2]: how far to trust each of the two moves (0..1), read from the
+    pooled hidden map. Meta-World's goal is an invisible site in most tasks: its heatmap has
+    nothing to find there, and the plan does better keeping the demo's goal."""
 
     POINTS = 4
+    GATE_START = 2.0  # logit: the gate opens at 0.88, so training starts near the ungated
 
-    def __init__(self, fine: int, coarse: int, height: int, width: int) -> None:
+    def __init__(
+        self, fine: int, coarse: int, height: int, width: int, gated: bool = False
+    ) -> None:
         super().__init__()
         self.net = nn.Sequential(
             nn.Conv2d(3 * fine + 2 * coarse, 64, 1),
@@ -76,22 +83,35 @@ class MovedHead(nn.Module):
         self.up = nn.Upsample(size=(height, width), mode="nearest")
         self.register_buffer("grid", cell_centres(height, width), persistent=False)
         self.register_buffer("depth0", torch.zeros(()), persistent=True)
+        self.gate: nn.Linear | None = None
+        if gated:  # the seed's stream is restored: every other module starts as before
+            with torch.random.fork_rng(), torch.no_grad():
+                self.gate = nn.Linear(64, 2)
+                self.gate.weight.zero_()
+                self.gate.bias.fill_(self.GATE_START)
 
     def forward(
         self, fine0: torch.Tensor, coarse0: torch.Tensor, fine1: torch.Tensor, coarse1: torch.Tensor
-    ) -> torch.Tensor:
-        """Maps of demo frame 0 (fine0 [N, Cf, h, w], coarse0 [N, Cc, h', w']) and of o1."""
+    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Maps of demo frame 0 (fine0 [N, Cf, h, w], coarse0 [N, Cc, h', w']) and of o1 ->
+        (points [N, 4, 3], gate [N, 2] or None)."""
         x = torch.cat((fine0, self.up(coarse0), fine1, self.up(coarse1), fine1 - fine0), 1)
-        out = self.net(x).float().flatten(2)  # [N, 8, hw]
+        hidden = self.net[:-1](x)
+        out = self.net[-1](hidden).float().flatten(2)  # [N, 8, hw]
         p = torch.softmax(out[:, : self.POINTS], dim=2)
         uv = p @ self.grid  # [N, 4, 2]
         w = (p * out[:, self.POINTS :]).sum(2, keepdim=True) + self.depth0  # [N, 4, 1]
-        return torch.cat((uv, w), 2)
+        if self.gate is None:
+            return torch.cat((uv, w), 2), None
+        gate = torch.sigmoid(self.gate(hidden.float().mean((2, 3))))
+        return torch.cat((uv, w), 2), gate
 
 
-def displacement(scene: torch.Tensor) -> torch.Tensor:
-    """[N, 4, 3] (object then, now, goal then, now) -> [N, 2, 3] (object, goal) moves."""
-    return scene[:, 1::2] - scene[:, 0::2]
+def displacement(scene: torch.Tensor, gate: torch.Tensor | None = None) -> torch.Tensor:
+    """[N, 4, 3] (object then, now, goal then, now) -> [N, 2, 3] (object, goal) moves,
+    each scaled by its gate [N, 2] if one is given."""
+    moves = scene[:, 1::2] - scene[:, 0::2]
+    return moves if gate is None else moves * gate.unsqueeze(-1)
 
 
 def pointer_prior(frames: int, sharpness: float = 0.08) -> torch.Tensor:

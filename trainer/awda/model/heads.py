@@ -40,10 +40,12 @@ def _demo_path(cfg: ModelConfig, channels: int, side: int, fine_channels: int) -
     if cfg.displacement not in DISPLACEMENTS:
         raise ValueError(f"unknown displacement {cfg.displacement!r} ({', '.join(DISPLACEMENTS)})")
     fine, moved = 2 * side, cfg.displacement == "moved"
+    if cfg.displacement_gate and not moved:
+        raise ValueError("displacement_gate needs displacement: moved")
     # built in this order (points, moved, readout): it fixes how the seed initialises
     # them, so a preset retrains the model its run recorded
     points = FramePointHead(fine_channels, channels, fine, fine)
-    mover = MovedHead(fine_channels, channels, fine, fine) if moved else None
+    mover = MovedHead(fine_channels, channels, fine, fine, cfg.displacement_gate) if moved else None
     readout = DemoPathReadout(
         channels, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.frames, cfg.attributes, moved
     )

@@ -48,7 +48,7 @@ def evaluate(
     was_training = model.training
     model.eval()
     losses, errors, errors_before, copied, point_err = [], [], [], [], []
-    grips, held, moved, scene = [], [], [], []
+    grips, held, moved, scene, gates = [], [], [], [], []
     for batch in loader:
         batch = {k: v.to(device) for k, v in batch.items()}
         out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0, everything=True)
@@ -65,6 +65,8 @@ def evaluate(
             at = back_project(out["scene"][:, 1:2].float(), batch["camera"])[:, 0]
             err = (at - batch["scene_xyz"][:, 1]).norm(dim=-1)
             scene.append(err[batch["scene_known"] > 0].cpu())
+        if "gate" in out:
+            gates.append(out["gate"].float().cpu())
         copied.append((batch["demo_interaction"] - batch["interaction"]).norm(dim=-1).cpu())
         loss, _ = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], loss_cfg)
         losses.append(loss.item() * len(pred))
@@ -97,6 +99,9 @@ def evaluate(
         if scene:
             at = torch.cat(scene)
             extra["object_now_median_m"] = at.median().item() if len(at) else float("nan")
+        if gates:  # how far the plan trusts the (object, goal) moves, on average
+            gate = torch.cat(gates).mean(0)
+            extra["object_gate"], extra["goal_gate"] = gate[0].item(), gate[1].item()
     return {
         "soft_dtw": sum(losses) / len(err),
         "within_10cm": (err < WITHIN).float().mean().item(),
