@@ -43,3 +43,17 @@ def test_synthetic_flag_writes_a_data_set(tmp_path) -> None:
     args = build_parser().parse_args(["train", "--preset", "quick", "--synthetic"])
     train_cli._ensure_data(cfg, args)
     assert train_cli._has_training_data(tmp_path / "syn")
+
+
+def test_a_preset_that_extends_another_changes_only_what_it_states(tmp_path) -> None:
+    base, long = load_config("cpu"), load_config("cpu-long")
+    assert (long.preset, long.minutes) == ("cpu-long", 480)
+    assert long.model == base.model and long.loss == base.loss and long.data == base.data
+    nested = tmp_path / "nested.yaml"
+    nested.write_text("extends: cpu\nmodel:\n  displacement_gate: true\n")
+    cfg = load_config(str(nested))
+    assert cfg.model.displacement_gate and cfg.model.trunk_channels == base.model.trunk_channels
+    loop = tmp_path / "loop.yaml"
+    loop.write_text(f"extends: {loop}\n")
+    with pytest.raises(ValueError, match="extends itself"):
+        load_config(str(loop))

@@ -183,14 +183,35 @@ def _set(tree: dict[str, Any], dotted: str, value: Any) -> None:
     tree[keys[-1]] = value
 
 
-def load_config(preset: str, overrides: list[str] | None = None) -> Config:
-    """Config from a preset name (configs/train/<name>.yaml) or a YAML path, plus overrides."""
+def _merged(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
+    """`top` over `base`, nested sections merged key by key."""
+    out = dict(base)
+    for key, value in top.items():
+        old = out.get(key)
+        out[key] = (
+            _merged(old, value) if isinstance(old, dict) and isinstance(value, dict) else value
+        )
+    return out
+
+
+def _preset_tree(preset: str, seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A preset's YAML; `extends: <preset>` starts from that one (so a variant states only
+    what it changes, and its base stays the one source of the rest)."""
     path = Path(preset)
     if not path.suffix:
         path = presets_dir() / f"{preset}.yaml"
     if not path.exists():
         raise FileNotFoundError(f"no training preset {preset!r} ({path})")
+    if str(path) in seen:
+        raise ValueError(f"preset {preset!r} extends itself ({' -> '.join(seen)})")
     tree = yaml.safe_load(path.read_text()) or {}
+    base = tree.pop("extends", None)
+    return _merged(_preset_tree(str(base), (*seen, str(path))), tree) if base else tree
+
+
+def load_config(preset: str, overrides: list[str] | None = None) -> Config:
+    """Config from a preset name (configs/train/<name>.yaml) or a YAML path, plus overrides."""
+    tree = _preset_tree(preset)
     for item in overrides or []:
         key, sep, text = item.partition("=")
         if not sep:
