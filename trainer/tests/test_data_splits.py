@@ -22,6 +22,14 @@ def test_task_lists() -> None:
     assert not set(splits.TRAIN_TASKS) & set(splits.HELDOUT_TASKS)
 
 
+def test_eval_task_sets_name_the_whole_benchmark() -> None:
+    from awda.eval.episodes import resolve_tasks
+
+    assert resolve_tasks("train") == list(splits.TRAIN_TASKS)
+    assert resolve_tasks("all") == list(splits.ALL_TASKS)
+    assert resolve_tasks("heldout") == list(splits.HELDOUT_TASKS)
+
+
 def test_metaworld_knows_every_task() -> None:
     from metaworld.env_dict import ALL_V3_ENVIRONMENTS
 

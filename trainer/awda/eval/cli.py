@@ -223,7 +223,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--tasks",
         default="heldout",
         help="'heldout' (Meta-World), 'pick-place' (Can -> bins 2, 3), 'train-probe' (ten "
-        "training tasks, demos from the val split) or comma-separated names",
+        "training tasks, demos from the val split), 'train' (Meta-World's 45), 'all' (its "
+        "50) or comma-separated names",
     )
     e.add_argument("--episodes", type=int, default=20, help="episodes per task")
     e.add_argument("--seed", type=int, default=0)

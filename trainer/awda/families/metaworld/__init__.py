@@ -6,7 +6,7 @@ import numpy as np
 
 from awda.families.family import REPO, Family
 from awda.families.metaworld.expert import make_expert
-from awda.families.metaworld.tasks import ALL_TASKS, HELDOUT_TASKS, TRAIN_PROBE_TASKS
+from awda.families.metaworld.tasks import ALL_TASKS, HELDOUT_TASKS, TRAIN_PROBE_TASKS, TRAIN_TASKS
 from awda.families.scene import Scene
 
 EASY = ("button-press-v3", "pick-place-wall-v3")
@@ -69,7 +69,12 @@ FAMILY = Family(
         "Paper numbers: Meta-World v2 (mujoco-py), 20 episodes per task per snapshot, "
         "standard errors over snapshots. Ours: Meta-World v3 (mujoco 3.3.0).",
     ),
-    named_sets={"heldout": HELDOUT_TASKS, "train-probe": TRAIN_PROBE_TASKS},
+    named_sets={
+        "heldout": HELDOUT_TASKS,
+        "train-probe": TRAIN_PROBE_TASKS,
+        "train": TRAIN_TASKS,  # the 45 (oracle ceiling; a model is shown val demos)
+        "all": ALL_TASKS,  # the 50 v3 tasks
+    },
     task_suffix="-v3",
     scene_points=scene_points,
     scene_objects=scene_objects,
