@@ -11,7 +11,7 @@ minutes: 60
 batch_size: 30
 lr: 5.0e-4
 threads: 2
-bf16: true
+bf16: auto  # native bf16 only (AVX-512 bf16 or AMX); fp32 elsewhere
 frames_first_minutes: 10
 adm_prob: 0.5  # half the samples clean: the frame head sees unblended frames too
 log_every: 10

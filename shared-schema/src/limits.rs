@@ -1,7 +1,8 @@
 //! Compile-time maximum sizes. Anything larger is refused, never allocated.
 
 /// Version of the wire protocol; carried in every frame header and in `Hello`.
-pub const PROTOCOL_VERSION: u8 = 1;
+/// 2: `EpisodeSummary` says how many grasps were redone.
+pub const PROTOCOL_VERSION: u8 = 2;
 /// Most attributes a waypoint can carry (bits of [`crate::AttributeMask`]).
 pub const MAX_ATTRIBUTES: usize = 8;
 /// Most waypoints in a plan.

@@ -180,6 +180,8 @@ pub struct EpisodeSummary {
     pub aborts: u16,
     /// Steps answered with a hold because of bad or missing input.
     pub holds: u32,
+    /// Grasps redone (closed on nothing, or the object slipped during a carry).
+    pub retries: u16,
 }
 
 /// Error classes.

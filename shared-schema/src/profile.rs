@@ -76,6 +76,15 @@ pub struct GraspGains {
     pub lift_height: f32,
     /// Step cap for the whole grasp; then it is aborted.
     pub max_steps: u16,
+    /// Grasps redone per episode after one closed on nothing or the object slipped out
+    /// during a carry (re-localised from where the hand is). 0 (the default, for
+    /// profiles older than the field): none.
+    #[serde(default)]
+    pub retries: u16,
+    /// Consecutive carry steps the gripper must read closed on nothing before the object
+    /// counts as slipped (default 3: one noisy reading does not drop a held object).
+    #[serde(default = "default_slip_steps")]
+    pub slip_steps: u16,
 }
 
 /// Limits of grasp localisation from depth.
@@ -102,6 +111,10 @@ pub struct DepthLimits {
     /// object (default 1: no cap).
     #[serde(default = "default_max_component_fraction")]
     pub max_component_fraction: f32,
+}
+
+fn default_slip_steps() -> u16 {
+    3
 }
 
 fn default_support_band() -> f32 {

@@ -273,7 +273,8 @@ pub fn golden_messages() -> std::vec::Vec<(&'static str, Message<'static>)> {
                 success: false,
                 waypoints_reached: 3,
                 aborts: 1,
-                holds: 2
+                holds: 2,
+                retries: 1
             }),
         ),
         (

@@ -188,10 +188,11 @@ fn message(bytes: &'static [u8]) -> impl Strategy<Value = Message<'static>> {
             any::<bool>(),
             any::<u8>(),
             any::<u16>(),
-            any::<u32>()
+            any::<u32>(),
+            any::<u16>()
         )
             .prop_map(
-                |(episode, steps, success, waypoints_reached, aborts, holds)| {
+                |(episode, steps, success, waypoints_reached, aborts, holds, retries)| {
                     Message::EpisodeSummary(EpisodeSummary {
                         episode,
                         steps,
@@ -199,6 +200,7 @@ fn message(bytes: &'static [u8]) -> impl Strategy<Value = Message<'static>> {
                         waypoints_reached,
                         aborts,
                         holds,
+                        retries,
                     })
                 }
             ),

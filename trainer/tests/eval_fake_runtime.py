@@ -72,7 +72,7 @@ def main() -> None:
                 )
             )
         elif isinstance(msg, m.EpisodeEnd):
-            send(m.EpisodeSummary(0, 0, msg.success, target, 0, 0))
+            send(m.EpisodeSummary(0, 0, msg.success, target, 0, 0, 0))
 
 
 if __name__ == "__main__":

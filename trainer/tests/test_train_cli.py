@@ -57,3 +57,18 @@ def test_a_preset_that_extends_another_changes_only_what_it_states(tmp_path) -> 
     loop.write_text(f"extends: {loop}\n")
     with pytest.raises(ValueError, match="extends itself"):
         load_config(str(loop))
+
+
+def test_bf16_auto_follows_the_cpu_and_other_words_are_refused(monkeypatch) -> None:
+    from awda.train import config
+
+    for native in (True, False):
+        monkeypatch.setattr(config, "bf16_pays", lambda native=native: native)
+        assert load_config("cpu").bf16 == "auto"
+        assert load_config("cpu").resolved().bf16 is native
+    assert load_config("cpu", ["bf16=false"]).resolved().bf16 is False
+    with pytest.raises(ValueError, match="true, false or auto"):
+        load_config("cpu", ["bf16=fast"]).resolved()
+    # a machine's choice: a run resumes on a box that decides otherwise
+    a, b = load_config("cpu", ["bf16=true"]), load_config("cpu", ["bf16=false"])
+    assert a.resume_key() == b.resume_key()

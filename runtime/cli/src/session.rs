@@ -164,8 +164,8 @@ impl Session {
                     ""
                 };
                 info!(
-                    "episode {} ended{how}: success {}, {} steps, {} waypoints reached, {} aborts, {} holds",
-                    s.episode, s.success, s.steps, s.waypoints_reached, s.aborts, s.holds
+                    "episode {} ended{how}: success {}, {} steps, {} waypoints reached, {} aborts, {} holds, {} grasps redone",
+                    s.episode, s.success, s.steps, s.waypoints_reached, s.aborts, s.holds, s.retries
                 );
                 self.setup = None;
                 self.episode = None;
@@ -435,6 +435,12 @@ impl Session {
                 }
                 ExecutorEvent::GraspMissed(i) => {
                     warn!("step {step}: grasp at waypoint {i} closed on nothing")
+                }
+                ExecutorEvent::Slipped(i) => {
+                    warn!("step {step}: the object slipped during the carry to waypoint {i}")
+                }
+                ExecutorEvent::GraspRetry(i) => {
+                    info!("step {step}: grasp at waypoint {i} starts again")
                 }
                 ExecutorEvent::NoObject => debug!("step {step}: no object under the gripper"),
                 ExecutorEvent::BadInput(why) => warn!("step {step}: bad input: {why}; holding"),

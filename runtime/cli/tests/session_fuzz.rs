@@ -96,7 +96,7 @@ fn message(rng: &mut Rng, step: &mut u32, images: &mut Vec<u8>, out: &mut Vec<u8
     images.clear();
     let msg: Message = match pick {
         0..=1 => Message::Hello(Hello {
-            protocol: if rng.chance(80) { PROTOCOL_VERSION } else { 2 },
+            protocol: if rng.chance(80) { PROTOCOL_VERSION } else { PROTOCOL_VERSION + 1 },
             robot: profile().name,
         }),
         2 => Message::HelloToken(HelloToken {
@@ -203,6 +203,7 @@ fn message(rng: &mut Rng, step: &mut u32, images: &mut Vec<u8>, out: &mut Vec<u8
             waypoints_reached: 0,
             aborts: 0,
             holds: 0,
+            retries: 0,
         }),
     };
     let mut scratch = vec![0u8; awda_schema::limits::MAX_PAYLOAD_BYTES];

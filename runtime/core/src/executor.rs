@@ -5,6 +5,7 @@
 //! missing depth, a late state, a timed-out primitive or an earlier error all give the
 //! safe hold (zero delta, gripper command unchanged) with the reason in the status.
 
+use crate::grasp::Grasp;
 use crate::localise::{LocaliseError, Localiser, ObjectFix};
 use crate::plan::{prepare_plan, PlanError, PreparedPlan};
 use crate::primitive::{Active, Limits, Outcome};
@@ -26,6 +27,10 @@ pub enum ExecutorEvent {
     Aborted(u8, Primitive),
     /// A grasp closed on nothing at this waypoint.
     GraspMissed(u8),
+    /// The object slipped out of the gripper during the carry to this waypoint.
+    Slipped(u8),
+    /// The grasp of this waypoint starts again (re-localising from where the hand is).
+    GraspRetry(u8),
     /// Localisation found the object here.
     Located(ObjectFix),
     /// Localisation found no object (the grasp falls back on the plan's point).
@@ -58,6 +63,11 @@ pub struct Executor {
     reached: u8,
     aborts: u16,
     holds: u32,
+    retries: u16,
+    /// The waypoint of the grasp that holds the object now (a slip goes back to it).
+    holding: Option<usize>,
+    /// Consecutive carry steps the gripper has read closed on nothing.
+    empty_steps: u16,
     events: Vec<ExecutorEvent, MAX_EVENTS>,
 }
 
@@ -83,6 +93,9 @@ impl Executor {
             reached: 0,
             aborts: 0,
             holds: 0,
+            retries: 0,
+            holding: None,
+            empty_steps: 0,
             events: Vec::new(),
         }
     }
@@ -113,6 +126,9 @@ impl Executor {
         self.reached = 0;
         self.aborts = 0;
         self.holds = 0;
+        self.retries = 0;
+        self.holding = None;
+        self.empty_steps = 0;
         self.events.clear();
     }
 
@@ -221,6 +237,7 @@ impl Executor {
             waypoints_reached: self.reached,
             aborts: self.aborts,
             holds: self.holds,
+            retries: self.retries,
         }
     }
 
@@ -312,6 +329,9 @@ impl Executor {
         mut fix: Option<Result<ObjectFix, LocaliseError>>,
     ) -> Command {
         loop {
+            if self.slipped(gripper) {
+                self.retry(tcp); // the grasp is redone, or forgotten if no retry is left
+            }
             let Some(active) = self.active.as_mut() else {
                 self.asked_depth = false;
                 return self.command(
@@ -337,11 +357,16 @@ impl Executor {
                 }
                 Outcome::Done { held } => {
                     let i = self.index as u8;
-                    self.reached = self.reached.saturating_add(1);
-                    self.event(ExecutorEvent::Reached(i));
                     if held == Some(false) {
                         self.event(ExecutorEvent::GraspMissed(i));
+                        self.holding = Some(self.index);
+                        if self.retry(tcp) {
+                            continue;
+                        }
                     }
+                    self.holding = (held == Some(true)).then_some(self.index);
+                    self.reached = self.reached.saturating_add(1);
+                    self.event(ExecutorEvent::Reached(i));
                     self.advance();
                 }
                 Outcome::Aborted => {
@@ -355,6 +380,44 @@ impl Executor {
                 }
             }
         }
+    }
+
+    /// True when a carry's gripper has read closed on nothing for the profile's
+    /// `slip_steps`: the object is gone. Said once per grasp (the grasp is then either
+    /// redone or forgotten).
+    fn slipped(&mut self, gripper: f32) -> bool {
+        let carrying = matches!(self.active, Some(Active::Move { close: true, .. }));
+        let empty = gripper <= self.lim.gripper.closed_on_nothing;
+        if !carrying || self.holding.is_none() || !empty {
+            self.empty_steps = 0;
+            return false;
+        }
+        self.empty_steps = self.empty_steps.saturating_add(1);
+        if self.empty_steps < self.lim.grasp.slip_steps.max(1) {
+            return false;
+        }
+        self.empty_steps = 0;
+        self.event(ExecutorEvent::Slipped(self.index as u8));
+        true
+    }
+
+    /// Starts the grasp of waypoint `holding` again if the profile's retries allow:
+    /// centred over where the hand is now (the object fell, or was missed, below it) at
+    /// the plan's grasp height; the grasp then re-localises. False (and the grasp is
+    /// forgotten) when no retry is left.
+    fn retry(&mut self, tcp: Vec3) -> bool {
+        let (Some(at), Some(plan)) = (self.holding.take(), self.plan.as_ref()) else {
+            return false;
+        };
+        if self.retries >= self.lim.grasp.retries {
+            return false;
+        }
+        self.retries += 1;
+        let z = plan.plan.waypoints[at].position[2];
+        self.index = at;
+        self.active = Some(Active::Grasp(Grasp::new([tcp[0], tcp[1], z])));
+        self.event(ExecutorEvent::GraspRetry(at as u8));
+        true
     }
 
     /// Moves on to the next waypoint, or to plan complete.

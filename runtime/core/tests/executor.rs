@@ -322,3 +322,151 @@ fn model_output_becomes_a_plan() {
     assert!(plan_from_output(&[0.0, 0.0, -1.0, 0.0], 1, 0.1, &cam).is_err());
     assert!(plan_from_output(&[f32::NAN, 0.0, 1.0, 0.0], 1, 0.1, &cam).is_err());
 }
+
+/// `run`, with `hook` called after each command is applied (the test's disturbance).
+fn run_with(
+    exec: &mut awda_core::Executor,
+    robot: &mut SimRobot,
+    max: usize,
+    mut hook: impl FnMut(&mut SimRobot, &Command),
+) -> Vec<Command> {
+    let mut out = Vec::new();
+    let mut want = false;
+    for t in 0..max {
+        let s = robot.state(want);
+        let c = exec.step(&s, t as u64 * 12);
+        robot.apply(&c);
+        hook(robot, &c);
+        want = c.want_depth;
+        let done = c.status == Status::PlanComplete;
+        out.push(c);
+        if done {
+            break;
+        }
+    }
+    out
+}
+
+const BLOCK: Block = Block {
+    centre: [0.02, 0.71],
+    half: [0.02, 0.02],
+    bottom: 0.0,
+    top: 0.04,
+};
+const GOAL: [f32; 3] = [0.15, 0.8, 0.15];
+
+fn pick_and_place() -> Plan {
+    plan(&[
+        ([0.0, 0.7, 0.05], 0),
+        ([0.0, 0.7, 0.02], 1),
+        (GOAL, 1),
+        ([0.15, 0.8, 0.25], 0),
+    ])
+}
+
+fn at_goal(robot: &SimRobot) -> bool {
+    let b = robot.blocks[0].centre;
+    (b[0] - GOAL[0]).abs() < 0.015 && (b[1] - GOAL[1]).abs() < 0.015
+}
+
+/// Drops the block after `after` carry steps, once.
+fn drop_during_carry(after: usize) -> impl FnMut(&mut SimRobot, &Command) {
+    let mut carried = 0;
+    move |robot, c| {
+        if c.primitive == Primitive::Carry && robot.held.is_some() {
+            carried += 1;
+            if carried == after {
+                robot.held = None;
+            }
+        }
+    }
+}
+
+#[test]
+fn an_object_that_slips_during_the_carry_is_grasped_again() {
+    let mut exec = executor();
+    exec.start_episode(8, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&pick_and_place()).unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
+    let cmds = run_with(&mut exec, &mut robot, 500, drop_during_carry(5));
+    let s = exec.summary(true);
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete, "{s:?}");
+    assert!(at_goal(&robot), "block at {:?}", robot.blocks[0].centre);
+    // the grasp waypoint is reached twice: once before the slip, once after
+    assert_eq!((s.retries, s.waypoints_reached, s.aborts), (1, 5, 0), "{s:?}");
+    // the second grasp re-localised (asked for depth again) after the carry began
+    let first_carry = cmds.iter().position(|c| c.primitive == Primitive::Carry);
+    assert!(cmds[first_carry.unwrap()..].iter().any(|c| c.want_depth));
+}
+
+#[test]
+fn without_retries_in_the_profile_a_slip_is_carried_on_as_before() {
+    let mut p = profile();
+    p.grasp.retries = 0;
+    let mut exec = awda_core::Executor::new(
+        awda_core::Limits::from_profile(&p),
+        awda_core::TransitionTable::object_in_gripper(1, 0),
+        p.eye_in_hand.intrinsics,
+    );
+    exec.start_episode(9, p.eye_in_hand.intrinsics);
+    exec.set_plan(&pick_and_place()).unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
+    let cmds = run_with(&mut exec, &mut robot, 500, drop_during_carry(5));
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+    assert!(!at_goal(&robot));
+    assert_eq!(exec.summary(false).retries, 0);
+}
+
+#[test]
+fn a_grasp_that_closes_on_nothing_is_relocalised_and_redone() {
+    let mut exec = executor();
+    exec.start_episode(10, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&pick_and_place()).unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
+    // the first close pushes the block 4 cm aside: the jaws meet on nothing
+    let mut pushed = false;
+    let cmds = run_with(&mut exec, &mut robot, 500, |robot, c| {
+        if !pushed && c.primitive == Primitive::Grasp && c.action.gripper > 0.0 {
+            robot.blocks[0].centre[1] += 0.04;
+            robot.held = None;
+            pushed = true;
+        }
+    });
+    let s = exec.summary(true);
+    assert!(pushed);
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete, "{s:?}");
+    assert!(at_goal(&robot), "block at {:?}", robot.blocks[0].centre);
+    assert_eq!((s.retries, s.waypoints_reached), (1, 4), "{s:?}");
+}
+
+#[test]
+fn retries_are_bounded_by_the_profile() {
+    let mut exec = executor();
+    exec.start_episode(11, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&pick_and_place()).unwrap();
+    // nothing to grasp: every close meets nothing, and the plan still completes
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![]);
+    let mut retried = 0;
+    let mut missed = 0;
+    let mut want = false;
+    for t in 0..2000u32 {
+        let s = robot.state(want);
+        let c = exec.step(&s, t as u64 * 12);
+        for e in exec.events() {
+            match e {
+                ExecutorEvent::GraspRetry(1) => retried += 1,
+                ExecutorEvent::GraspMissed(1) => missed += 1,
+                _ => {}
+            }
+        }
+        robot.apply(&c);
+        want = c.want_depth;
+        if c.status == Status::PlanComplete {
+            break;
+        }
+    }
+    let allowed = profile().grasp.retries;
+    assert!(allowed > 0);
+    assert_eq!(exec.summary(false).retries, allowed);
+    assert_eq!((retried, missed), (allowed, allowed + 1));
+}

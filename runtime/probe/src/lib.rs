@@ -48,6 +48,8 @@ fn limits() -> Limits {
             descend_offset: -0.03,
             lift_height: 0.15,
             max_steps: 200,
+            retries: 2,
+            slip_steps: 3,
         },
         depth: DepthLimits {
             max_range: 1.0,

@@ -203,6 +203,7 @@ class Bridge:
             "waypoints_reached": s.waypoints_reached,
             "aborts": s.aborts,
             "holds": s.holds,
+            "retries": s.retries,
         }
 
 

@@ -1,7 +1,7 @@
 """Compile-time limits of `awda-schema` (`shared-schema/src/limits.rs`), mirrored; the
 golden test checks them against the values Rust writes into `messages.json`."""
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 MAX_ATTRIBUTES = 8
 MAX_PLAN_WAYPOINTS = 16
 MAX_RGB_PIXELS = 320 * 240

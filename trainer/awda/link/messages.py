@@ -290,6 +290,7 @@ class EpisodeSummary:
     waypoints_reached: Annotated[int, U8]
     aborts: Annotated[int, U16]
     holds: Annotated[int, U32]
+    retries: Annotated[int, U16]
 
 
 @dataclass(frozen=True)

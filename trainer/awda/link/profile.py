@@ -69,6 +69,8 @@ class GraspGains:
     descend_offset: Annotated[float, F32]
     lift_height: Annotated[float, F32]
     max_steps: Annotated[int, U16]
+    retries: Annotated[int, U16] = 0  # `#[serde(default)]` in Rust
+    slip_steps: Annotated[int, U16] = 3
 
 
 @dataclass(frozen=True)

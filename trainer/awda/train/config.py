@@ -26,6 +26,7 @@ RUN_LENGTH_KEYS = (
     "ckpt_every",
     "keep_checkpoints",
     "threads",
+    "bf16",  # a machine's choice (see `bf16_pays`): the same model either way
 )
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
@@ -93,7 +94,10 @@ class Config:
     seed: int = 0
     steps: int = 2000
     minutes: float | None = None  # wall-clock budget of training (None: `steps` alone)
-    bf16: bool = False  # bf16 autocast of the forward pass (the loss stays fp32/fp64)
+    # bf16 autocast of the forward pass (the loss stays fp32/fp64). "auto": on where the CPU
+    # has native bf16 (AVX-512 bf16 or AMX), where it is ~1.9x faster; without them it is
+    # emulated and ~6x slower than fp32 (docs/BENCHMARKS.md, "Training throughput").
+    bf16: bool | str = False
     # Demo-path readout only: the first minutes train the trunk and frame head alone on
     # clean frames (no attention, no soft-DTW): ~3x the frames per second, so the tool is
     # found in every frame before the plan is learnt from it.
@@ -127,6 +131,10 @@ class Config:
             cfg.data.use_ts = False
         if self.ablation == "single_head":
             cfg.model.heads = 1
+        if self.bf16 == "auto":
+            cfg.bf16 = bf16_pays()
+        elif not isinstance(self.bf16, bool):
+            raise ValueError(f"bf16 is true, false or auto, not {self.bf16!r}")
         return cfg
 
     def to_dict(self) -> dict[str, Any]:
@@ -143,6 +151,14 @@ class Config:
             d.pop(key)
         d["data"].pop("num_workers")
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+
+
+def bf16_pays() -> bool:
+    """True where this CPU runs bf16 natively (AVX-512 bf16 or AMX tiles)."""
+    import torch
+
+    probes = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")
+    return any(getattr(torch.cpu, name, lambda: False)() for name in probes)
 
 
 def _coerce(f: dataclasses.Field, val: Any) -> Any:

@@ -181,13 +181,9 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
         run_dir.mkdir(parents=True, exist_ok=True)
         save_config(cfg, run_dir / "config.yaml")
         logger = RunLogger(run_dir, resume_step=step)
-        print(
-            f"run {run_dir}: {count_parameters(model) / 1e6:.2f} M params, "
-            f"{data.summary()['tasks']} tasks, resuming at step {step}"
-            if step
-            else f"run {run_dir}: {count_parameters(model) / 1e6:.2f} M params, "
-            f"{data.summary()['tasks']} tasks, {len(data.synth)} TS trajectories"
-        )
+        head = f"run {run_dir}: {count_parameters(model) / 1e6:.2f} M params, "
+        head += f"{data.summary()['tasks']} tasks, " + ("bf16" if cfg.bf16 else "fp32") + ", "
+        print(head + (f"resuming at step {step}" if step else f"{len(data.synth)} TS trajectories"))
     val = validation_loaders(store, cfg, demo_store) if dist.main else {}
     batches = iter(
         _loader(data, cfg, batch_sampler=StepBatches(step, cfg.batch_size, dist.rank, dist.world))
