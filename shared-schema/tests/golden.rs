@@ -185,7 +185,7 @@ fn stored_manifest_and_profile_parse_to_the_examples() {
 }
 
 #[test]
-fn profiles_older_than_the_support_fields_load_with_the_defaults() {
+fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
     let text = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../profiles/metaworld-sawyer.toml"),
     )
@@ -193,9 +193,15 @@ fn profiles_older_than_the_support_fields_load_with_the_defaults() {
     let old: String = text
         .lines()
         .filter(|l| {
-            !["support_fraction", "support_band", "max_component_fraction"]
-                .iter()
-                .any(|k| l.starts_with(k))
+            ![
+                "support_fraction",
+                "support_band",
+                "max_component_fraction",
+                "retries",
+                "slip_steps",
+            ]
+            .iter()
+            .any(|k| l.starts_with(k))
         })
         .map(|l| format!("{l}\n"))
         .collect();
@@ -203,6 +209,7 @@ fn profiles_older_than_the_support_fields_load_with_the_defaults() {
     assert_eq!(p.depth.support_fraction, 0.0);
     assert_eq!(p.depth.support_band, 0.01);
     assert_eq!(p.depth.max_component_fraction, 1.0);
+    assert_eq!((p.grasp.retries, p.grasp.slip_steps), (0, 3), "no retries: as before");
     assert_eq!(
         p.depth.min_component_pixels,
         profile().depth.min_component_pixels
