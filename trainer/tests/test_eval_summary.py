@@ -123,3 +123,13 @@ def test_repeated_episodes_count_once(tmp_path):
         append_row(path, _row("a", "t", 0, ok))
     rows = unique_rows(path)
     assert len(rows) == 1 and rows[0]["success"] is True
+
+
+def test_redone_grasps_are_counted_from_the_runtime_summaries():
+    rows = [_row("a", "pick-place-wall-v3", i, i != 1) for i in range(3)]
+    rows[0]["summary"] = {"retries": 2}
+    rows[1]["summary"] = {"retries": 1}
+    rows[2]["summary"] = {"aborts": 0}  # a record from before the count: none
+    s = summarise(rows)
+    assert s["model"]["grasps_redone"] == {"grasps": 3, "episodes": 2, "succeeded": 1}
+    assert "grasps redone 3 in 2 episodes (1 of them succeeded)" in to_markdown(s)

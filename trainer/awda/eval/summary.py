@@ -79,10 +79,22 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
         }
         entry["failures"] = dict(Counter(r["failure"] or "success" for r in rs))
         entry["episodes"] = len(rs)
+        entry["grasps_redone"] = _redone(rs)
         steps = [r["steps"] for r in rs if r["success"]]
         entry["mean_steps_success"] = sum(steps) / len(steps) if steps else None
         out[mode] = entry
     return out
+
+
+def _redone(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """Grasps the runtime redid (closed on nothing, or slipped), the episodes with any,
+    and how many of those still succeeded (older records have no count: 0)."""
+    counts = [((r.get("summary") or {}).get("retries", 0), bool(r["success"])) for r in rows]
+    return {
+        "grasps": sum(n for n, _ in counts),
+        "episodes": sum(1 for n, _ in counts if n),
+        "succeeded": sum(1 for n, ok in counts if n and ok),
+    }
 
 
 def _fmt(mu: float, se: float) -> str:
@@ -140,9 +152,17 @@ def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> 
     lines += ["", *caveats, "", "Failure reasons:", ""]
     for m in modes:
         f = summary[m]["failures"]
+        redone = summary[m].get("grasps_redone", {})
+        again = (
+            f"; grasps redone {redone['grasps']} in {redone['episodes']} episodes "
+            f"({redone['succeeded']} of them succeeded)"
+            if redone.get("grasps")
+            else ""
+        )
         lines.append(
             f"- {m} (errors over {summary[m]['error_over']}): "
             + ", ".join(f"{k} {v}" for k, v in sorted(f.items()))
+            + again
         )
     return "\n".join(lines) + "\n"
 
