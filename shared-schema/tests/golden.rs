@@ -209,7 +209,11 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
     assert_eq!(p.depth.support_fraction, 0.0);
     assert_eq!(p.depth.support_band, 0.01);
     assert_eq!(p.depth.max_component_fraction, 1.0);
-    assert_eq!((p.grasp.retries, p.grasp.slip_steps), (0, 3), "no retries: as before");
+    assert_eq!(
+        (p.grasp.retries, p.grasp.slip_steps),
+        (0, 3),
+        "no retries: as before"
+    );
     assert_eq!(
         p.depth.min_component_pixels,
         profile().depth.min_component_pixels

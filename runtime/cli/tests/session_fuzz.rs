@@ -96,7 +96,11 @@ fn message(rng: &mut Rng, step: &mut u32, images: &mut Vec<u8>, out: &mut Vec<u8
     images.clear();
     let msg: Message = match pick {
         0..=1 => Message::Hello(Hello {
-            protocol: if rng.chance(80) { PROTOCOL_VERSION } else { PROTOCOL_VERSION + 1 },
+            protocol: if rng.chance(80) {
+                PROTOCOL_VERSION
+            } else {
+                PROTOCOL_VERSION + 1
+            },
             robot: profile().name,
         }),
         2 => Message::HelloToken(HelloToken {

@@ -393,7 +393,11 @@ fn an_object_that_slips_during_the_carry_is_grasped_again() {
     assert_eq!(cmds.last().unwrap().status, Status::PlanComplete, "{s:?}");
     assert!(at_goal(&robot), "block at {:?}", robot.blocks[0].centre);
     // the grasp waypoint is reached twice: once before the slip, once after
-    assert_eq!((s.retries, s.waypoints_reached, s.aborts), (1, 5, 0), "{s:?}");
+    assert_eq!(
+        (s.retries, s.waypoints_reached, s.aborts),
+        (1, 5, 0),
+        "{s:?}"
+    );
     // the second grasp re-localised (asked for depth again) after the carry began
     let first_carry = cmds.iter().position(|c| c.primitive == Primitive::Carry);
     assert!(cmds[first_carry.unwrap()..].iter().any(|c| c.want_depth));
