@@ -359,9 +359,13 @@ impl Executor {
                     let i = self.index as u8;
                     if held == Some(false) {
                         self.event(ExecutorEvent::GraspMissed(i));
-                        self.holding = Some(self.index);
-                        if self.retry(tcp) {
-                            continue;
+                        // only an object the grasp saw is worth finding again: a plan
+                        // that closes the hand over nothing (a button) just goes on
+                        if self.grasp_saw_object() {
+                            self.holding = Some(self.index);
+                            if self.retry(tcp) {
+                                continue;
+                            }
                         }
                     }
                     self.holding = (held == Some(true)).then_some(self.index);
@@ -380,6 +384,11 @@ impl Executor {
                 }
             }
         }
+    }
+
+    /// True while the active grasp has localised an object at least once.
+    fn grasp_saw_object(&self) -> bool {
+        matches!(self.active, Some(Active::Grasp(g)) if g.object.is_some())
     }
 
     /// True when a carry's gripper has read closed on nothing for the profile's

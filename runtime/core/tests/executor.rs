@@ -443,17 +443,19 @@ fn a_grasp_that_closes_on_nothing_is_relocalised_and_redone() {
     assert_eq!((s.retries, s.waypoints_reached), (1, 4), "{s:?}");
 }
 
-#[test]
-fn retries_are_bounded_by_the_profile() {
+/// Runs the pick-and-place plan to completion, every close pushing the block `push`
+/// metres aside when `push` is set; returns (retry events, missed-grasp events).
+fn count_retries(
+    blocks: Vec<Block>,
+    push: bool,
+) -> (u16, u16, awda_schema::message::EpisodeSummary) {
     let mut exec = executor();
     exec.start_episode(11, profile().eye_in_hand.intrinsics);
     exec.set_plan(&pick_and_place()).unwrap();
-    // nothing to grasp: every close meets nothing, and the plan still completes
-    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![]);
-    let mut retried = 0;
-    let mut missed = 0;
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], blocks);
+    let (mut retried, mut missed, mut closing) = (0, 0, false);
     let mut want = false;
-    for t in 0..2000u32 {
+    for t in 0..3000u32 {
         let s = robot.state(want);
         let c = exec.step(&s, t as u64 * 12);
         for e in exec.events() {
@@ -464,13 +466,33 @@ fn retries_are_bounded_by_the_profile() {
             }
         }
         robot.apply(&c);
+        let close = c.primitive == Primitive::Grasp && c.action.gripper > 0.0;
+        if push && close && !closing {
+            robot.blocks[0].centre[1] += 0.04; // slips away from every close
+            robot.held = None;
+        }
+        closing = close;
         want = c.want_depth;
         if c.status == Status::PlanComplete {
             break;
         }
     }
+    (retried, missed, exec.summary(false))
+}
+
+#[test]
+fn retries_are_bounded_by_the_profile() {
+    let (retried, missed, s) = count_retries(vec![BLOCK], true);
     let allowed = profile().grasp.retries;
     assert!(allowed > 0);
-    assert_eq!(exec.summary(false).retries, allowed);
+    assert_eq!(s.retries, allowed, "{s:?}");
     assert_eq!((retried, missed), (allowed, allowed + 1));
+}
+
+#[test]
+fn a_grasp_that_never_saw_an_object_is_not_redone() {
+    // nothing in view: the hand closed over empty table, as a plan that presses a
+    // button with a closed hand does; retrying would find nothing either
+    let (retried, missed, s) = count_retries(vec![], false);
+    assert_eq!((retried, missed, s.retries), (0, 1, 0), "{s:?}");
 }
