@@ -5,7 +5,7 @@ mod common;
 use awda_core::{plan_from_output, CameraModel, ExecutorEvent};
 use awda_schema::message::{Command, State};
 use awda_schema::{AttributeMask, CameraMatrix, HoldReason, Plan, Primitive, Status, Waypoint};
-use common::{executor, profile, Block, SimRobot};
+use common::{executor, executor_with_retries, profile, Block, SimRobot};
 
 fn plan(points: &[([f32; 3], u8)]) -> Plan {
     let mut p = Plan::default();
@@ -354,6 +354,8 @@ const BLOCK: Block = Block {
     top: 0.04,
 };
 const GOAL: [f32; 3] = [0.15, 0.8, 0.15];
+/// Grasp retries of the recovery tests (the shipped profiles have them off).
+const RETRIES: u16 = 2;
 
 fn pick_and_place() -> Plan {
     plan(&[
@@ -384,7 +386,7 @@ fn drop_during_carry(after: usize) -> impl FnMut(&mut SimRobot, &Command) {
 
 #[test]
 fn an_object_that_slips_during_the_carry_is_grasped_again() {
-    let mut exec = executor();
+    let mut exec = executor_with_retries(RETRIES);
     exec.start_episode(8, profile().eye_in_hand.intrinsics);
     exec.set_plan(&pick_and_place()).unwrap();
     let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
@@ -405,14 +407,8 @@ fn an_object_that_slips_during_the_carry_is_grasped_again() {
 
 #[test]
 fn without_retries_in_the_profile_a_slip_is_carried_on_as_before() {
-    let mut p = profile();
-    p.grasp.retries = 0;
-    let mut exec = awda_core::Executor::new(
-        awda_core::Limits::from_profile(&p),
-        awda_core::TransitionTable::object_in_gripper(1, 0),
-        p.eye_in_hand.intrinsics,
-    );
-    exec.start_episode(9, p.eye_in_hand.intrinsics);
+    let mut exec = executor_with_retries(0);
+    exec.start_episode(9, profile().eye_in_hand.intrinsics);
     exec.set_plan(&pick_and_place()).unwrap();
     let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
     let cmds = run_with(&mut exec, &mut robot, 500, drop_during_carry(5));
@@ -423,7 +419,7 @@ fn without_retries_in_the_profile_a_slip_is_carried_on_as_before() {
 
 #[test]
 fn a_grasp_that_closes_on_nothing_is_relocalised_and_redone() {
-    let mut exec = executor();
+    let mut exec = executor_with_retries(RETRIES);
     exec.start_episode(10, profile().eye_in_hand.intrinsics);
     exec.set_plan(&pick_and_place()).unwrap();
     let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
@@ -449,7 +445,7 @@ fn count_retries(
     blocks: Vec<Block>,
     push: bool,
 ) -> (u16, u16, awda_schema::message::EpisodeSummary) {
-    let mut exec = executor();
+    let mut exec = executor_with_retries(RETRIES);
     exec.start_episode(11, profile().eye_in_hand.intrinsics);
     exec.set_plan(&pick_and_place()).unwrap();
     let mut robot = SimRobot::new([0.0, 0.6, 0.2], blocks);
@@ -483,8 +479,7 @@ fn count_retries(
 #[test]
 fn retries_are_bounded_by_the_profile() {
     let (retried, missed, s) = count_retries(vec![BLOCK], true);
-    let allowed = profile().grasp.retries;
-    assert!(allowed > 0);
+    let allowed = RETRIES;
     assert_eq!(s.retries, allowed, "{s:?}");
     assert_eq!((retried, missed), (allowed, allowed + 1));
 }

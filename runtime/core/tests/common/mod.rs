@@ -18,7 +18,17 @@ pub fn limits() -> Limits {
 
 /// An executor for the Sawyer with the default one-attribute table.
 pub fn executor() -> Executor {
-    let p = profile();
+    executor_for(profile())
+}
+
+/// An executor for the Sawyer that redoes up to `n` grasps per episode.
+pub fn executor_with_retries(n: u16) -> Executor {
+    let mut p = profile();
+    p.grasp.retries = n;
+    executor_for(p)
+}
+
+fn executor_for(p: RobotProfile) -> Executor {
     Executor::new(
         Limits::from_profile(&p),
         TransitionTable::object_in_gripper(1, 0),
