@@ -133,3 +133,20 @@ def test_redone_grasps_are_counted_from_the_runtime_summaries():
     s = summarise(rows)
     assert s["model"]["grasps_redone"] == {"grasps": 3, "episodes": 2, "succeeded": 1}
     assert "grasps redone 3 in 2 episodes (1 of them succeeded)" in to_markdown(s)
+
+
+def test_the_per_task_table_says_why_and_links_the_first_failure():
+    rows = [_row("oracle", "sweep-v3", i, i == 0) for i in range(3)]
+    for i, r in enumerate(rows):
+        r.update(mode="oracle", steps=100 + i, oracle_loss=0.1 * i, picture=f"pictures/{i}.png")
+        r["summary"] = {"aborts": 1}
+    rows[2]["failure"] = "object_dropped"
+    s = summarise(rows)
+    d = s["oracle"]["detail"]["sweep-v3"]
+    assert d["median_steps"] == 100 and d["aborts"] == 3 and d["picture"] == "pictures/1.png"
+    assert d["failures"] == {"ran_out_of_steps": 1, "object_dropped": 1}
+    assert math.isclose(d["fit_loss"], 0.1)
+    text = to_markdown(s)
+    why = "object_dropped 1, ran_out_of_steps 1"
+    row = f"| sweep-v3 | 100 | {why} | 3 | 0.100 | [png](pictures/1.png) |"
+    assert row in text

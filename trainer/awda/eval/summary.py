@@ -80,10 +80,45 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
         entry["failures"] = dict(Counter(r["failure"] or "success" for r in rs))
         entry["episodes"] = len(rs)
         entry["grasps_redone"] = _redone(rs)
+        entry["detail"] = {t: _task_detail([r for r in rs if r["task"] == t]) for t in tasks}
         steps = [r["steps"] for r in rs if r["success"]]
         entry["mean_steps_success"] = sum(steps) / len(steps) if steps else None
         out[mode] = entry
     return out
+
+
+def _task_detail(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """One task's episodes: median steps of the successes, failures by reason, primitives
+    aborted, the oracle's median fit loss (oracle rows) and the first failure's picture."""
+    steps = sorted(r["steps"] for r in rows if r["success"])
+    fits = sorted(r["oracle_loss"] for r in rows if r.get("oracle_loss") is not None)
+    failed = [r for r in rows if not r["success"]]
+    return {
+        "median_steps": steps[len(steps) // 2] if steps else None,
+        "failures": dict(Counter(r["failure"] for r in failed)),
+        "aborts": sum((r.get("summary") or {}).get("aborts", 0) for r in rows),
+        "fit_loss": fits[len(fits) // 2] if fits else None,
+        "picture": next((r["picture"] for r in failed if r.get("picture")), None),
+    }
+
+
+def _detail_lines(mode: str, detail: dict[str, dict[str, Any]]) -> list[str]:
+    """The per-task table of one mode: why its episodes failed, and where to look."""
+    lines = [
+        "",
+        f"Per task, {mode}: median steps of successes, failures, primitives aborted, "
+        "median oracle fit loss, first failing episode's picture",
+        "",
+        "| task | steps | failures | aborts | fit loss | picture |",
+        "|---|---|---|---|---|---|",
+    ]
+    for t, d in sorted(detail.items()):
+        fails = ", ".join(f"{k} {v}" for k, v in sorted(d["failures"].items())) or "-"
+        fit = "-" if d["fit_loss"] is None else f"{d['fit_loss']:.3f}"
+        pic = f"[png]({d['picture']})" if d["picture"] else "-"
+        steps = "-" if d["median_steps"] is None else str(d["median_steps"])
+        lines.append(f"| {t} | {steps} | {fails} | {d['aborts']} | {fit} | {pic} |")
+    return lines
 
 
 def _redone(rows: list[dict[str, Any]]) -> dict[str, int]:
@@ -164,6 +199,8 @@ def to_markdown(summary: dict[str, Any], meta: dict[str, Any] | None = None) -> 
             + ", ".join(f"{k} {v}" for k, v in sorted(f.items()))
             + again
         )
+    for m in modes:
+        lines += _detail_lines(m, summary[m].get("detail", {}))
     return "\n".join(lines) + "\n"
 
 
