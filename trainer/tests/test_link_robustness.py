@@ -65,17 +65,18 @@ def test_messages_round_trip(points, delta, primitive, reason, text):
 
 
 def test_damage_gives_typed_errors():
+    V = framing.PROTOCOL_VERSION  # every payload starts with it
     good = encode_frame(EpisodeEnd(True))
-    bad = bytearray(raw(bytes([1, 9, 1, 0xAA])))
+    bad = bytearray(raw(bytes([V, 9, 1, 0xAA])))
     bad[2] ^= 0x40
     cases = [
         (bytes(bad), framing.BadCrc),
-        (raw(bytes([7, 9, 1])), framing.WrongVersion),
-        (raw(bytes([1, 13])), framing.UnknownMessage),  # 13: the first tag past HelloToken
-        (raw(bytes([1, 0x80])), framing.Truncated),
-        (raw(bytes([1, 0, 1, 30, ord("a")])), framing.Truncated),
-        (raw(bytes([1, 9, 1, 0])), framing.Malformed),
-        (raw(bytes([1, 9, 2])), framing.Malformed),
+        (raw(bytes([V + 5, 9, 1])), framing.WrongVersion),
+        (raw(bytes([V, 13])), framing.UnknownMessage),  # 13: the first tag past HelloToken
+        (raw(bytes([V, 0x80])), framing.Truncated),
+        (raw(bytes([V, 0, 1, 30, ord("a")])), framing.Truncated),
+        (raw(bytes([V, 9, 1, 0])), framing.Malformed),
+        (raw(bytes([V, 9, 2])), framing.Malformed),
         (good[:3], framing.Truncated),
         (b"", framing.Truncated),
         (b"\x01" * (framing.MAX_FRAME_BYTES + 1), framing.TooLarge),
