@@ -27,6 +27,20 @@ CFG = ModelConfig(
 )
 
 
+def _manifest(cfg: ModelConfig, model_id: str) -> dict:
+    from awda.export.manifest import build_manifest
+
+    return build_manifest(
+        cfg,
+        model_id=model_id,
+        preset="quick",
+        camera=np.eye(4).tolist(),
+        config_hash="cd" * 8,
+        attributes=["object_in_gripper"],
+        data={"tasks": 1, "trajectories": 2, "synthesized": 0, "heldout_tasks": []},
+    )
+
+
 def test_cell_centres_follow_the_image_convention() -> None:
     g = cell_centres(2, 4)
     # row 0 is the top (v > 0), column 0 the left (u < 0); centres, not edges
@@ -98,19 +112,10 @@ def test_point_loss_is_zero_for_exact_points_and_trains_the_frame_head() -> None
 
 
 def test_demo_path_model_exports_and_matches_onnxruntime(tmp_path) -> None:
-    from awda.export.manifest import build_manifest
     from awda.export.onnx_export import export_onnx
 
     net = WaypointNet(CFG).eval()
-    manifest = build_manifest(
-        CFG,
-        model_id="demo-path-test",
-        preset="quick",
-        camera=np.eye(4).tolist(),
-        config_hash="cd" * 8,
-        attributes=["object_in_gripper"],
-        data={"tasks": 1, "trajectories": 2, "synthesized": 0, "heldout_tasks": []},
-    )
+    manifest = _manifest(CFG, "demo-path-test")
     report = export_onnx(net, tmp_path / "m.onnx", manifest)
     assert report["max_abs_error"] < 1e-4
     moved = WaypointNet(replace(CFG, displacement="moved")).eval()
@@ -177,7 +182,6 @@ def test_the_readout_is_chosen_by_config_through_the_factory() -> None:
 def test_the_displacement_gate_scales_the_moves_and_leaves_the_rest_as_it_was(tmp_path) -> None:
     """`displacement_gate`: the plan follows gate * move; the gate starts open (0.88) for
     every input, and adding it draws nothing from the seed (every other weight as before)."""
-    from awda.export.manifest import build_manifest
     from awda.export.onnx_export import export_onnx
     from awda.model.demo_path import MovedHead, displacement
 
@@ -201,15 +205,7 @@ def test_the_displacement_gate_scales_the_moves_and_leaves_the_rest_as_it_was(tm
         gated.moved.gate.bias[1] = -50.0
     shut = gated(demo, obs, everything=True)
     assert shut["delta"][:, :, 1].abs().max() < 1e-12
-    manifest = build_manifest(
-        cfg,
-        model_id="gate-test",
-        preset="quick",
-        camera=np.eye(4).tolist(),
-        config_hash="cd" * 8,
-        attributes=["object_in_gripper"],
-        data={"tasks": 1, "trajectories": 2, "synthesized": 0, "heldout_tasks": []},
-    )
+    manifest = _manifest(cfg, "gate-test")
     assert export_onnx(gated, tmp_path / "gated.onnx", manifest)["max_abs_error"] < 1e-4
     with pytest.raises(ValueError, match="displacement_gate needs"):
         WaypointNet(replace(CFG, displacement_gate=True))

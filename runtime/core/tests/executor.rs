@@ -22,20 +22,7 @@ fn plan(points: &[([f32; 3], u8)]) -> Plan {
 
 /// Runs an episode to plan completion (or `max` steps); returns every command.
 fn run(exec: &mut awda_core::Executor, robot: &mut SimRobot, max: usize) -> Vec<Command> {
-    let mut out = Vec::new();
-    let mut want = false;
-    for t in 0..max {
-        let s = robot.state(want);
-        let c = exec.step(&s, t as u64 * 12);
-        robot.apply(&c);
-        want = c.want_depth;
-        let done = c.status == Status::PlanComplete;
-        out.push(c);
-        if done {
-            break;
-        }
-    }
-    out
+    run_with(exec, robot, max, |_, _| {})
 }
 
 fn dist(a: [f32; 3], b: [f32; 3]) -> f32 {
