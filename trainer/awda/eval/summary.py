@@ -87,6 +87,11 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
+def _runtime_count(row: dict[str, Any], key: str) -> int:
+    """A count from the runtime's episode summary (0 where the record has none)."""
+    return (row.get("summary") or {}).get(key, 0)
+
+
 def _task_detail(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """One task's episodes: median steps of the successes, failures by reason, primitives
     aborted, the oracle's median fit loss (oracle rows) and the first failure's picture."""
@@ -96,7 +101,7 @@ def _task_detail(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return {
         "median_steps": steps[len(steps) // 2] if steps else None,
         "failures": dict(Counter(r["failure"] for r in failed)),
-        "aborts": sum((r.get("summary") or {}).get("aborts", 0) for r in rows),
+        "aborts": sum(_runtime_count(r, "aborts") for r in rows),
         "fit_loss": fits[len(fits) // 2] if fits else None,
         "picture": next((r["picture"] for r in failed if r.get("picture")), None),
     }
@@ -124,7 +129,7 @@ def _detail_lines(mode: str, detail: dict[str, dict[str, Any]]) -> list[str]:
 def _redone(rows: list[dict[str, Any]]) -> dict[str, int]:
     """Grasps the runtime redid (closed on nothing, or slipped), the episodes with any,
     and how many of those still succeeded (older records have no count: 0)."""
-    counts = [((r.get("summary") or {}).get("retries", 0), bool(r["success"])) for r in rows]
+    counts = [(_runtime_count(r, "retries"), bool(r["success"])) for r in rows]
     return {
         "grasps": sum(n for n, _ in counts),
         "episodes": sum(1 for n, _ in counts if n),

@@ -67,6 +67,7 @@ class MovedHead(nn.Module):
     nothing to find there, and the plan does better keeping the demo's goal."""
 
     POINTS = 4
+    HIDDEN = 64  # channels of the hidden maps (the gate reads their pooled mean)
     GATE_START = 2.0  # logit: the gate opens at 0.88, so training starts near the ungated
 
     def __init__(
@@ -74,11 +75,11 @@ class MovedHead(nn.Module):
     ) -> None:
         super().__init__()
         self.net = nn.Sequential(
-            nn.Conv2d(3 * fine + 2 * coarse, 64, 1),
+            nn.Conv2d(3 * fine + 2 * coarse, self.HIDDEN, 1),
             nn.ReLU(inplace=True),
-            nn.Conv2d(64, 64, 3, 1, 1),
+            nn.Conv2d(self.HIDDEN, self.HIDDEN, 3, 1, 1),
             nn.ReLU(inplace=True),
-            nn.Conv2d(64, 2 * self.POINTS, 3, 1, 1),  # heatmap logits, depths
+            nn.Conv2d(self.HIDDEN, 2 * self.POINTS, 3, 1, 1),  # heatmap logits, depths
         )
         self.up = nn.Upsample(size=(height, width), mode="nearest")
         self.register_buffer("grid", cell_centres(height, width), persistent=False)
@@ -86,7 +87,7 @@ class MovedHead(nn.Module):
         self.gate: nn.Linear | None = None
         if gated:  # the seed's stream is restored: every other module starts as before
             with torch.random.fork_rng(), torch.no_grad():
-                self.gate = nn.Linear(64, 2)
+                self.gate = nn.Linear(self.HIDDEN, 2)
                 self.gate.weight.zero_()
                 self.gate.bias.fill_(self.GATE_START)
 
