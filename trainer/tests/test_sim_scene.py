@@ -72,3 +72,24 @@ def test_scene_camera_is_the_project_camera(scene) -> None:
     spec = cam.THIRD_PERSON
     want = cam.camera_matrix(spec.position(), spec.rotation(), spec.fovy, 112, 112)
     np.testing.assert_allclose(scene.camera_matrix, want, atol=1e-9)
+
+
+def test_eye_in_hand_depth_does_not_see_sites() -> None:
+    """push's goal is a 2 cm site sphere on the table: a marker, no matter, so the depth
+    camera must not show it (the grasp localiser once took it for the puck)."""
+    from awda.data.synth import line_action
+    from awda.families.metaworld.scene import Scene
+    from awda.sim.camera import backproject_depth
+
+    with Scene("push-v3", image_size=64, depth_size=64, seed=0) as s:
+        s.reset(0)
+        goal = s.model.site("goal").pos.copy()  # a world site; data's copy is stale here
+        assert np.linalg.norm(goal[:2] - s.data.body("obj").xpos[:2]) > 0.1
+        for _ in range(60):  # hover 12 cm above the goal
+            s.env.step(line_action(s.tcp(), goal + [0, 0, 0.12], 10.0))
+        view = s.depth()
+        rows, cols = np.nonzero(view.depth < 1.0)
+        pts = backproject_depth(view, rows, cols)
+        near = np.linalg.norm(pts[:, :2] - goal[:2], axis=1) < 0.03
+        assert near.sum() > 10  # the table around the goal is in view
+        assert pts[near, 2].max() < 0.01, "a site shows in the depth image"

@@ -66,6 +66,10 @@ class Scene:
         self._depth = (
             fast_renderer(self.model, depth_size, depth_size, depth=True) if depth_size else None
         )
+        # Sites are markers, not matter: a depth sensor does not see them. push's goal is
+        # a 2 cm sphere on the table that the grasp localiser took for the puck.
+        self._matter = mujoco.MjvOption()
+        self._matter.sitegroup[:] = 0
         mujoco.mj_forward(self.model, self.data)
         self.camera_matrix = matrix_of(self.model, self.data, self.cam_id, image_size)
 
@@ -100,7 +104,7 @@ class Scene:
         """Eye-in-hand depth of the current state, with its pose and intrinsics."""
         if self._depth is None:
             raise RuntimeError("Scene was created without a depth renderer (depth_size=0)")
-        d = render(self._depth, self.data, self.eih_id).astype(np.float32)
+        d = render(self._depth, self.data, self.eih_id, self._matter).astype(np.float32)
         pos, rot = cam.opencv_pose(self.data.cam_xpos[self.eih_id], self.data.cam_xmat[self.eih_id])
         fovy = float(self.model.cam_fovy[self.eih_id])
         return DepthView(d, pos, rot, cam.opencv_intrinsics(fovy, self.depth_size, self.depth_size))
