@@ -12,7 +12,10 @@
 //! `support_band` height bands, when it holds `support_fraction` of the pixels, is a
 //! surface and objects must stand `min_object_height` above its top (a cap on component
 //! size alone does not work there: the object touches the surface, so the two form one
-//! component and the cap rejects both). And the component chosen is the one nearest a
+//! component and the cap rejects both). Only the component that carries the surface (at
+//! least half its pixels) is cut at that height: a component apart from it keeps the
+//! table's threshold, so an object sunk below the surface (pick-out-of-hole's peg, whose
+//! top is 1 cm under the table top around its hole) is still found. And the component chosen is the one nearest a
 //! reference point in the robot frame when the caller has one (the grasp's last fix, or
 //! the plan's grasp point) rather than the one nearest the image centre.
 
@@ -32,6 +35,8 @@ pub const SUPPORT_BANDS: usize = 64;
 const EMPTY: u8 = 0;
 const OBJECT: u8 = 1;
 const VISITED: u8 = 2;
+/// Visited by the support pass and kept: a candidate again for the component pass.
+const KEPT: u8 = 3;
 
 /// Why no object position came out.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -151,18 +156,10 @@ impl Localiser {
                 None => EMPTY,
             };
         }
-        let support = estimate.then(|| self.support(limits, w * h)).flatten();
-        let floor = support.map_or(table_floor, |top| {
-            table_floor.max(top + limits.min_object_height)
-        });
-        let height_at = |i: usize| point_at(i).filter(|p| p[2] > floor);
-        // Pass 2, only with a support: drop its pixels (recomputed, not stored: fixed
-        // memory stays the mask and the fill stack).
-        if floor > table_floor {
-            for i in 0..w * h {
-                if self.mask[i] == OBJECT && height_at(i).is_none() {
-                    self.mask[i] = EMPTY;
-                }
+        if let Some((top, count)) = estimate.then(|| self.support(limits, w * h)).flatten() {
+            let floor = table_floor.max(top + limits.min_object_height);
+            if floor > table_floor {
+                self.cut_support(w, h, count, |i| point_at(i).is_some_and(|p| p[2] > floor));
             }
         }
 
@@ -174,7 +171,7 @@ impl Localiser {
             if self.mask[seed] != OBJECT {
                 continue;
             }
-            let c = self.fill(seed, w, h, &height_at);
+            let c = self.fill(seed, w, h, &point_at);
             if c.pixels < limits.min_component_pixels as u32 || c.pixels as f32 > max_pixels {
                 continue;
             }
@@ -200,9 +197,59 @@ impl Localiser {
         })
     }
 
-    /// Top of the support surface from the band histogram: the densest pair of adjacent
-    /// bands, when it holds `support_fraction` of the `pixels`.
-    fn support(&self, limits: &DepthLimits, pixels: usize) -> Option<f32> {
+    /// Pass 2, with a support of `count` pixels: in every component that holds at least
+    /// half that many, only the pixels `above` the support stay candidates; other
+    /// components stay whole. Heights are recomputed, not stored: fixed memory stays the
+    /// mask and the fill stack.
+    fn cut_support(&mut self, w: usize, h: usize, count: u32, above: impl Fn(usize) -> bool) {
+        for seed in 0..w * h {
+            if self.mask[seed] != OBJECT {
+                continue;
+            }
+            let n = self.collect(seed, w, h);
+            let carries = 2 * n as u32 >= count;
+            for k in 0..n {
+                let i = self.stack[k] as usize;
+                self.mask[i] = if carries && !above(i) { EMPTY } else { KEPT };
+            }
+        }
+        for m in self.mask[..w * h].iter_mut() {
+            if *m == KEPT {
+                *m = OBJECT;
+            }
+        }
+    }
+
+    /// Breadth-first fill from `seed` over candidate pixels, marking them visited: the
+    /// component's pixels are `stack[..n]` afterwards (each is pushed once).
+    fn collect(&mut self, seed: usize, w: usize, h: usize) -> usize {
+        self.mask[seed] = VISITED;
+        self.stack[0] = seed as u16;
+        let (mut head, mut tail) = (0usize, 1usize);
+        while head < tail {
+            let i = self.stack[head] as usize;
+            head += 1;
+            let (col, row) = (i % w, i / w);
+            let neighbours = [
+                (col > 0).then(|| i - 1),
+                (col + 1 < w).then(|| i + 1),
+                (row > 0).then(|| i - w),
+                (row + 1 < h).then(|| i + w),
+            ];
+            for j in neighbours.into_iter().flatten() {
+                if self.mask[j] == OBJECT {
+                    self.mask[j] = VISITED;
+                    self.stack[tail] = j as u16;
+                    tail += 1;
+                }
+            }
+        }
+        tail
+    }
+
+    /// Top of the support surface and its pixel count, from the band histogram: the
+    /// densest pair of adjacent bands, when it holds `support_fraction` of the `pixels`.
+    fn support(&self, limits: &DepthLimits, pixels: usize) -> Option<(f32, u32)> {
         let mut best = (0u32, 0usize);
         for b in 0..SUPPORT_BANDS - 1 {
             let n = self.bands[b] as u32 + self.bands[b + 1] as u32;
@@ -216,7 +263,9 @@ impl Localiser {
         }
         // the pair's top: the upper band if it holds points, else the lower one
         let top_band = if self.bands[b + 1] > 0 { b + 2 } else { b + 1 };
-        Some(limits.table_height + limits.min_object_height + top_band as f32 * limits.support_band)
+        let top =
+            limits.table_height + limits.min_object_height + top_band as f32 * limits.support_band;
+        Some((top, n))
     }
 
     /// 4-connected flood fill from `seed`, marking pixels visited.

@@ -124,3 +124,16 @@ fn sweep_into_without_the_support_estimate_takes_the_table() {
         Err(e) => panic!("{e:?}"),
     }
 }
+
+#[test]
+fn pick_out_of_hole_peg_is_found_below_the_table_top() {
+    // The table top (5 cm) is the support; the peg's top (4 cm) stands in a pit in it,
+    // apart from the surface's component, and keeps the table's threshold.
+    let fx = load("pick-out-of-hole-s0e0");
+    let limits = profile().depth;
+    for near in [Some(fx.guess), None] {
+        let f = fx.locate(&limits, near).unwrap();
+        assert!(fx.xy_error(&f) < 0.02, "{f:?} vs object {:?}", fx.object);
+        assert!(f.position[2] > fx.object[2] && f.position[2] < 0.05, "{f:?}");
+    }
+}
