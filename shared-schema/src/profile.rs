@@ -111,6 +111,13 @@ pub struct DepthLimits {
     /// object (default 1: no cap).
     #[serde(default = "default_max_component_fraction")]
     pub max_component_fraction: f32,
+    /// Radius (metres, in x, y) around the plan's grasp point: the chosen component's
+    /// position and top are taken from its points inside it, when it has at least
+    /// `min_component_pixels` there. A handle on a housing is one component with the
+    /// housing; its points near the plan's point are the handle. 0 (the default): the
+    /// whole component.
+    #[serde(default)]
+    pub grasp_window: f32,
 }
 
 fn default_slip_steps() -> u16 {

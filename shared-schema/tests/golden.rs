@@ -197,6 +197,7 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
                 "support_fraction",
                 "support_band",
                 "max_component_fraction",
+                "grasp_window",
                 "retries",
                 "slip_steps",
             ]

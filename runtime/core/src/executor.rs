@@ -301,9 +301,13 @@ impl Executor {
         // The grasp's object, not whatever lies under the image centre: in clutter the
         // centre shifts from one object to the next as the hand moves.
         let near = self.active.as_ref().and_then(|a| a.expected_object());
+        // The window stays on the plan's point: centred on the last fix it would creep
+        // along a large component, step by step.
+        let focus = self.active.as_ref().and_then(|a| a.grasp_point());
+        let (k, limits) = (&self.intrinsics, &self.lim.depth);
         match self
             .localiser
-            .locate_near(obs, &self.intrinsics, &self.lim.depth, ceiling, near)
+            .locate_focused(obs, k, limits, ceiling, near, focus)
         {
             Ok(f) => {
                 self.event(ExecutorEvent::Located(f));

@@ -71,6 +71,17 @@ struct Component {
     sum_x: f32,
     sum_y: f32,
     top: f32,
+    /// The same sums over the points inside the grasp window.
+    window: Window,
+}
+
+/// Sums over a component's points within `grasp_window` of the focus.
+#[derive(Clone, Copy, Default)]
+struct Window {
+    pixels: u32,
+    sum_x: f32,
+    sum_y: f32,
+    top: f32,
 }
 
 /// Connected-component localiser with its buffers (about 48 KiB; allocate it once).
@@ -116,6 +127,21 @@ impl Localiser {
         limits: &DepthLimits,
         ceiling: f32,
         near: Option<Vec3>,
+    ) -> Result<ObjectFix, LocaliseError> {
+        self.locate_focused(obs, k, limits, ceiling, near, None)
+    }
+
+    /// As [`Localiser::locate_near`]; with `focus` (the plan's grasp point) and a
+    /// profile `grasp_window`, the chosen component's position and top come from its
+    /// points within the window around the focus (see [`DepthLimits::grasp_window`]).
+    pub fn locate_focused(
+        &mut self,
+        obs: &DepthObservation,
+        k: &Intrinsics,
+        limits: &DepthLimits,
+        ceiling: f32,
+        near: Option<Vec3>,
+        focus: Option<Vec3>,
     ) -> Result<ObjectFix, LocaliseError> {
         let depth = &obs.depth;
         depth.validate().map_err(LocaliseError::BadImage)?;
@@ -163,6 +189,10 @@ impl Localiser {
             }
         }
 
+        let r = limits.grasp_window;
+        let window = focus
+            .filter(|f| r > 0.0 && r.is_finite() && f[0].is_finite() && f[1].is_finite())
+            .map(|f| ([f[0], f[1]], r * r));
         let (centre_c, centre_r) = (w as f32 / 2.0, h as f32 / 2.0);
         let max_pixels = limits.max_component_fraction * (w * h) as f32;
         let mut best: Option<(f32, Component)> = None;
@@ -171,7 +201,7 @@ impl Localiser {
             if self.mask[seed] != OBJECT {
                 continue;
             }
-            let c = self.fill(seed, w, h, &point_at);
+            let c = self.fill(seed, w, h, &point_at, window);
             if c.pixels < limits.min_component_pixels as u32 || c.pixels as f32 > max_pixels {
                 continue;
             }
@@ -189,9 +219,16 @@ impl Localiser {
             }
         }
         let (_, c) = best.ok_or(LocaliseError::NoObject)?;
-        let n = c.pixels as f32;
+        let v = c.window;
+        let position = if v.pixels >= (limits.min_component_pixels as u32).max(1) {
+            let n = v.pixels as f32;
+            [v.sum_x / n, v.sum_y / n, v.top]
+        } else {
+            let n = c.pixels as f32;
+            [c.sum_x / n, c.sum_y / n, c.top]
+        };
         Ok(ObjectFix {
-            position: [c.sum_x / n, c.sum_y / n, c.top],
+            position,
             pixels: c.pixels,
             components,
         })
@@ -275,9 +312,14 @@ impl Localiser {
         w: usize,
         h: usize,
         point: &impl Fn(usize) -> Option<Vec3>,
+        window: Option<([f32; 2], f32)>,
     ) -> Component {
         let mut c = Component {
             top: f32::NEG_INFINITY,
+            window: Window {
+                top: f32::NEG_INFINITY,
+                ..Window::default()
+            },
             ..Component::default()
         };
         let mut top = 0usize;
@@ -296,6 +338,16 @@ impl Localiser {
                 c.sum_x += p[0];
                 c.sum_y += p[1];
                 c.top = c.top.max(p[2]);
+                if let Some((f, r2)) = window {
+                    let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
+                    if dx * dx + dy * dy <= r2 {
+                        let v = &mut c.window;
+                        v.pixels += 1;
+                        v.sum_x += p[0];
+                        v.sum_y += p[1];
+                        v.top = v.top.max(p[2]);
+                    }
+                }
             }
             let mut visit = |j: usize, mask: &mut [u8; MAX_PIXELS]| {
                 if mask[j] == OBJECT {

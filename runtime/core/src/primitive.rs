@@ -140,6 +140,14 @@ impl Active {
         }
     }
 
+    /// The plan's grasp point while grasping.
+    pub fn grasp_point(&self) -> Option<Vec3> {
+        match self {
+            Active::Grasp(g) => Some(g.guess),
+            _ => None,
+        }
+    }
+
     /// Counts a held step against the primitive's step limit.
     pub fn count_hold(&mut self) {
         if let Active::Grasp(g) = self {

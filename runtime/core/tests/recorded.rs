@@ -74,6 +74,20 @@ impl Fixture {
         Localiser::default().locate_near(&self.observation(), &self.k, limits, ceiling, near)
     }
 
+    /// As the executor localises during a grasp: nearest the plan's point, windowed on it.
+    fn locate_grasp(&self, limits: &DepthLimits) -> Result<ObjectFix, LocaliseError> {
+        let ceiling = self.tcp[2] - limits.min_object_height;
+        let (near, focus) = (Some(self.guess), Some(self.guess));
+        Localiser::default().locate_focused(
+            &self.observation(),
+            &self.k,
+            limits,
+            ceiling,
+            near,
+            focus,
+        )
+    }
+
     fn xy_error(&self, f: &ObjectFix) -> f32 {
         let (dx, dy) = (
             f.position[0] - self.object[0],
@@ -134,6 +148,30 @@ fn pick_out_of_hole_peg_is_found_below_the_table_top() {
     for near in [Some(fx.guess), None] {
         let f = fx.locate(&limits, near).unwrap();
         assert!(fx.xy_error(&f) < 0.02, "{f:?} vs object {:?}", fx.object);
-        assert!(f.position[2] > fx.object[2] && f.position[2] < 0.05, "{f:?}");
+        assert!(
+            f.position[2] > fx.object[2] && f.position[2] < 0.05,
+            "{f:?}"
+        );
     }
+}
+
+#[test]
+fn handle_pull_side_handle_is_found_on_its_housing() {
+    // The handle (top ~6 cm) sticks out of a housing 25 cm tall: one component. Its
+    // whole centre and top are the housing's; within the grasp window they are the handle's.
+    let fx = load("handle-pull-side-s0e0");
+    let limits = profile().depth;
+    assert!(limits.grasp_window > 0.0);
+    let f = fx.locate_grasp(&limits).unwrap();
+    assert!(fx.xy_error(&f) < 0.02, "{f:?} vs object {:?}", fx.object);
+    assert!(
+        f.position[2] > fx.object[2] && f.position[2] < fx.object[2] + 0.03,
+        "{f:?}"
+    );
+    let whole = DepthLimits {
+        grasp_window: 0.0,
+        ..limits
+    };
+    let f = fx.locate_grasp(&whole).unwrap();
+    assert!(fx.xy_error(&f) > 0.04 && f.position[2] > 0.15, "{f:?}");
 }

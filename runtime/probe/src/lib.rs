@@ -59,6 +59,7 @@ fn limits() -> Limits {
             support_fraction: 0.25,
             support_band: 0.01,
             max_component_fraction: 1.0,
+            grasp_window: 0.04,
         },
         safety: SafetyLimits {
             watchdog_ms: 2000,

@@ -85,6 +85,7 @@ class DepthLimits:
     support_fraction: Annotated[float, F32] = 0.0
     support_band: Annotated[float, F32] = F32.round(0.01)
     max_component_fraction: Annotated[float, F32] = 1.0
+    grasp_window: Annotated[float, F32] = 0.0
 
 
 @dataclass(frozen=True)
