@@ -46,6 +46,22 @@ pub fn observation<'a>(k: &Intrinsics, pose: Pose, data: &'a [u8]) -> DepthObser
     }
 }
 
+/// The same image as `u16` millimetres (0 = no reading), the wire's compact depth unit.
+pub fn to_millimetres(metres: &[u8]) -> Vec<u8> {
+    metres
+        .chunks_exact(4)
+        .flat_map(|b| {
+            let d = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+            let mm = if d.is_finite() && d > 0.0 {
+                (d * 1000.0).round().min(u16::MAX as f32) as u16
+            } else {
+                0
+            };
+            mm.to_le_bytes()
+        })
+        .collect()
+}
+
 /// The eye-in-hand pose for a tool centre point, from a profile's mount offset.
 pub fn camera_pose(tcp: Vec3, mount: &Pose) -> Pose {
     Pose {

@@ -25,13 +25,18 @@ def rgb(img: np.ndarray) -> m.RgbView:
 
 
 def depth(view: SimDepth) -> m.DepthObservation:
+    """u16 millimetres, 0 = no reading (also beyond 65.535 m, far past any profile's
+    range): half the bytes of f32 metres, so half the CRC and COBS work per step
+    (docs/BENCHMARKS.md, "Control step"); the localiser thresholds in centimetres."""
     h, w = view.depth.shape
-    data = np.ascontiguousarray(view.depth, dtype="<f4").tobytes()
+    mm = np.round(np.asarray(view.depth, np.float64) * 1000.0)
+    ok = np.isfinite(mm) & (mm > 0) & (mm <= 65535)
+    data = np.where(ok, mm, 0).astype("<u2").tobytes()
     pose = m.Pose(
         position=tuple(float(x) for x in view.position),
         rotation=tuple(tuple(float(x) for x in row) for row in view.rotation),
     )
-    return m.DepthObservation(m.DepthView(w, h, m.DepthUnit.METRES, data), pose)
+    return m.DepthObservation(m.DepthView(w, h, m.DepthUnit.MILLIMETRES, data), pose)
 
 
 def waypoints(xyz: np.ndarray, bits: np.ndarray) -> tuple[m.Waypoint, ...]:

@@ -2,20 +2,22 @@
 
 use super::{plan_of, stats};
 use awda_core::{Executor, Limits, TransitionTable};
-use awda_scene::{camera_pose, observation, render, Block};
+use awda_scene::{camera_pose, observation, render, to_millimetres, Block};
 use awda_schema::limits::{MAX_FRAME_BYTES, MAX_PAYLOAD_BYTES};
 use awda_schema::message::State;
-use awda_schema::{decode_frame, encode_frame, Message, RobotProfile};
+use awda_schema::{decode_frame, encode_frame, DepthUnit, Message, RobotProfile};
 use serde_json::Value;
 use std::time::Instant;
 
 /// Times `steps` calls of the control step in one of two situations: a free-space move
-/// (no depth) or a grasp centring on a 112 x 112 depth image (localisation every step).
+/// (`depth` None) or a grasp centring on a 112 x 112 depth image in that unit
+/// (localisation every step).
 pub(super) fn control_steps(
     profile: &RobotProfile,
     steps: usize,
-    localise: bool,
+    depth: Option<DepthUnit>,
 ) -> (Value, Value) {
+    let localise = depth.is_some();
     let k = profile.eye_in_hand.intrinsics;
     let mut exec = Box::new(Executor::new(
         Limits::from_profile(profile),
@@ -37,7 +39,13 @@ pub(super) fn control_steps(
     } else {
         plan_of(&[([0.4, 0.9, 0.3], 0)])
     };
-    let depth = localise.then_some(observation(&k, pose, &data));
+    let data = match depth {
+        Some(DepthUnit::Millimetres) => to_millimetres(&data),
+        _ => data,
+    };
+    let mut obs = observation(&k, pose, &data);
+    obs.depth.unit = depth.unwrap_or(DepthUnit::Metres);
+    let depth = localise.then_some(obs);
     let state = State {
         step: 0,
         tcp,

@@ -9,7 +9,7 @@ mod served;
 mod size;
 
 use crate::{info, warn};
-use awda_schema::{AttributeMask, Plan, RobotProfile, Waypoint};
+use awda_schema::{AttributeMask, DepthUnit, Plan, RobotProfile, Waypoint};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 
@@ -63,12 +63,17 @@ pub fn run(opts: &BenchOptions) -> Result<Value, String> {
         "bench: control step without localisation ({} steps)",
         opts.steps
     );
-    let (core, wire) = control::control_steps(&opts.profile, opts.steps, false);
+    let (core, wire) = control::control_steps(&opts.profile, opts.steps, None);
     report["control_step"] = json!({"move": {"core": core, "wire": wire}});
     let loc_steps = (opts.steps / 10).max(100);
     info!("bench: control step with localisation ({loc_steps} steps, 112x112 depth)");
-    let (core, wire) = control::control_steps(&opts.profile, loc_steps, true);
-    report["control_step"]["grasp_localisation"] = json!({"core": core, "wire": wire});
+    for (name, unit) in [
+        ("grasp_localisation", DepthUnit::Metres),
+        ("grasp_localisation_mm", DepthUnit::Millimetres),
+    ] {
+        let (core, wire) = control::control_steps(&opts.profile, loc_steps, Some(unit));
+        report["control_step"][name] = json!({"core": core, "wire": wire});
+    }
     if let Some(model) = &opts.model {
         info!("bench: tract, {} threads, {} runs", opts.threads, opts.runs);
         let (tract, tract_out, demo, obs) =
