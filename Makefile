@@ -16,7 +16,7 @@ export MUJOCO_GL := egl
 export PYOPENGL_PLATFORM := egl
 CARGO := cargo
 
-.PHONY: help setup apt test test-rust test-python test-e2e lint demo train eval bench fuzz train-pick-place eval-pick-place
+.PHONY: help setup apt test test-rust test-python test-e2e lint demo train eval bench fuzz train-pick-place eval-pick-place deploy
 
 help:
 	@echo "make demo   the shipped model does a held-out task through awda-run"
@@ -25,6 +25,7 @@ help:
 	@echo "make eval   held-out evaluation of a model (MODEL=...)"
 	@echo "make bench  the benchmarks of docs/BENCHMARKS.md"
 	@echo "make fuzz   the frame decoder (cargo-fuzz) and the session fuzzer (not in make test)"
+	@echo "make deploy the robot's binary (NNEF only, LTO) and the shipped model converted for it"
 	@echo "make train-pick-place / eval-pick-place  the robosuite family (Sawyer demos, Panda)"
 
 setup: apt $(STAMP)
@@ -120,6 +121,17 @@ bench: setup
 	$(PY) runtime/cli/bench/make_bench_model.py
 	$(or $(CARGO_TARGET_DIR),target)/release/awda-run bench --model out/bench/cpu-random.onnx --threads 1 --python $(PY)
 	$(PY) -m awda.eval.bench --episodes 5
+
+# What a robot runs (runtime/README.md, "The deploy build"): no ONNX reader, fat LTO,
+# panic = abort, stripped; the model converted once to a tract NNEF archive by the full build.
+DEPLOY_DIR := out/deploy
+deploy:
+	$(CARGO) build --release -p awda-run
+	$(CARGO) build --profile deploy -p awda-run --no-default-features
+	mkdir -p $(DEPLOY_DIR)
+	$(AWDA_RUN_BIN) convert --model $(or $(MODEL),models/metaworld-cpu.onnx) --out $(DEPLOY_DIR)/model.nnef.tar
+	cp $(or $(CARGO_TARGET_DIR),target)/deploy/awda-run $(DEPLOY_DIR)/awda-run
+	@echo "deploy: $(DEPLOY_DIR)/awda-run ($$(stat -c %s $(DEPLOY_DIR)/awda-run) bytes) and $(DEPLOY_DIR)/model.nnef.tar"
 
 # Fuzzing, not part of `make test`: the frame decoder under cargo-fuzz (libFuzzer, ASan)
 # for FUZZ_SECONDS, then the session fuzzer: FUZZ_MESSAGES random valid messages through

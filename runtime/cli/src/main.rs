@@ -1,6 +1,6 @@
 //! `awda-run`: the runtime binary. See `awda-run --help`.
 
-use awda_infer::{convert_to_nnef, LoadOptions, Model};
+use awda_infer::{LoadOptions, Model};
 use awda_run::bench::{self, BenchOptions};
 use awda_run::input::Threaded;
 use awda_run::profile::load_profile;
@@ -189,8 +189,19 @@ fn run_bench(a: &BenchArgs) -> Result<ExitCode, String> {
     Ok(ExitCode::SUCCESS)
 }
 
+#[cfg(feature = "onnx")]
 fn convert(a: &ConvertArgs) -> Result<ExitCode, String> {
-    convert_to_nnef(&a.model, &a.out).map_err(|e| e.to_string())?;
+    awda_infer::convert_to_nnef(&a.model, &a.out).map_err(|e| e.to_string())?;
     info!("wrote {} (manifest beside it)", a.out.display());
     Ok(ExitCode::SUCCESS)
+}
+
+/// The deploy build has no ONNX reader: models come converted.
+#[cfg(not(feature = "onnx"))]
+fn convert(a: &ConvertArgs) -> Result<ExitCode, String> {
+    Err(format!(
+        "cannot write {}: this build reads NNEF only; convert {} with a full awda-run build",
+        a.out.display(),
+        a.model.display()
+    ))
 }

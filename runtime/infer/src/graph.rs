@@ -3,10 +3,13 @@
 
 use crate::error::InferError;
 use awda_schema::manifest::{DType, TensorSpec};
+use tract_nnef::prelude::*;
+#[cfg(feature = "onnx")]
 use tract_onnx::pb::tensor_shape_proto::dimension::Value as DimValue;
+#[cfg(feature = "onnx")]
 use tract_onnx::pb::type_proto::Value as TypeValue;
+#[cfg(feature = "onnx")]
 use tract_onnx::pb::{GraphProto, ValueInfoProto};
-use tract_onnx::prelude::*;
 
 /// One declared tensor: name, element type (as text), shape (`None` for a symbolic
 /// dimension).
@@ -28,6 +31,7 @@ fn dtype_name(d: DType) -> &'static str {
 }
 
 /// Declared inputs (initializers excluded) and outputs of an ONNX graph.
+#[cfg(feature = "onnx")]
 pub fn onnx_declared(g: &GraphProto) -> (Vec<Declared>, Vec<Declared>) {
     let init: std::collections::HashSet<&str> =
         g.initializer.iter().map(|t| t.name.as_str()).collect();

@@ -15,5 +15,7 @@ pub mod profile;
 pub use awda_schema::Manifest;
 pub use error::InferError;
 pub use manifest::{check_manifest, manifest_beside};
-pub use model::{convert_to_nnef, LoadOptions, Model, PredictError};
+#[cfg(feature = "onnx")]
+pub use model::convert_to_nnef;
+pub use model::{LoadOptions, Model, PredictError};
 pub use profile::OpTime;

@@ -1,13 +1,19 @@
 //! Loading a model with tract, checking it, and running it once per episode.
 
 use crate::error::InferError;
-use crate::graph::{match_specs, onnx_declared, typed_declared};
+#[cfg(feature = "onnx")]
+use crate::graph::onnx_declared;
+use crate::graph::{match_specs, typed_declared};
 use crate::manifest::{check_manifest, manifest_beside, parse_manifest};
 use awda_core::{camera_differs, plan_from_output, CameraModel, PlanError};
+#[cfg(feature = "onnx")]
 use awda_schema::manifest::ONNX_METADATA_KEY;
+#[cfg(feature = "onnx")]
+use tract_onnx::prelude::InferenceModelExt;
 use awda_schema::{CameraMatrix, Manifest, Plan};
 use std::path::{Path, PathBuf};
-use tract_onnx::prelude::*;
+use tract_nnef::prelude::*;
+use tract_onnx_opl::WithOnnx;
 
 /// How to load a model.
 #[derive(Clone, Copy, Debug)]
@@ -180,8 +186,21 @@ fn set_threads(threads: usize) {
 type Loaded = (Manifest, TypedModel, [usize; 2]);
 
 /// `TensorProto.DataLocation.EXTERNAL` of the ONNX protobuf.
+#[cfg(feature = "onnx")]
 const EXTERNAL_DATA: i32 = 1;
 
+/// A build without the ONNX reader (the deploy build) takes NNEF archives only.
+#[cfg(not(feature = "onnx"))]
+fn load_onnx(path: &Path) -> Result<Loaded, InferError> {
+    Err(InferError::NotAModel(
+        path.to_path_buf(),
+        "this awda-run reads tract NNEF archives only (.nnef.tar): convert the ONNX file once \
+         with a full build, `awda-run convert MODEL.onnx MODEL.nnef.tar`"
+            .into(),
+    ))
+}
+
+#[cfg(feature = "onnx")]
 fn load_onnx(path: &Path) -> Result<Loaded, InferError> {
     let onnx = tract_onnx::onnx();
     let proto = onnx
@@ -290,6 +309,7 @@ fn index_of(m: &Manifest, name: &str) -> usize {
 
 /// Converts an ONNX model to a tract NNEF archive (`.nnef.tar`) with its manifest
 /// beside it, so a deployed runtime needs only tract's NNEF reader.
+#[cfg(feature = "onnx")]
 pub fn convert_to_nnef(onnx: &Path, out: &Path) -> Result<(), InferError> {
     let (manifest, typed, _) = load_onnx(onnx)?;
     let typed = typed
