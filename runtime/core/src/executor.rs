@@ -6,7 +6,7 @@
 //! safe hold (zero delta, gripper command unchanged) with the reason in the status.
 
 use crate::grasp::Grasp;
-use crate::localise::{LocaliseError, Localiser, ObjectFix};
+use crate::localise::{LocaliseError, Localiser, ObjectFix, Reference};
 use crate::plan::{prepare_plan, PlanError, PreparedPlan};
 use crate::primitive::{Active, Limits, Outcome};
 use crate::safety::{finite3, hold, sanitise, Watchdog};
@@ -300,14 +300,15 @@ impl Executor {
         let ceiling = s.tcp[2] - self.lim.depth.min_object_height;
         // The grasp's object, not whatever lies under the image centre: in clutter the
         // centre shifts from one object to the next as the hand moves.
-        let near = self.active.as_ref().and_then(|a| a.expected_object());
         // The window stays on the plan's point: centred on the last fix it would creep
         // along a large component, step by step.
-        let focus = self.active.as_ref().and_then(|a| a.grasp_point());
-        let (k, limits) = (&self.intrinsics, &self.lim.depth);
+        let reference = Reference {
+            near: self.active.as_ref().and_then(|a| a.expected_object()),
+            focus: self.active.as_ref().and_then(|a| a.grasp_point()),
+        };
         match self
             .localiser
-            .locate_focused(obs, k, limits, ceiling, near, focus)
+            .locate_near(obs, &self.intrinsics, &self.lim.depth, ceiling, reference)
         {
             Ok(f) => {
                 self.event(ExecutorEvent::Located(f));

@@ -24,7 +24,7 @@ pub mod table;
 
 pub use executor::{Executor, ExecutorEvent};
 pub use geometry::{camera_differs, pixel_to_robot, CameraModel, EyeInHand};
-pub use localise::{LocaliseError, Localiser, ObjectFix};
+pub use localise::{LocaliseError, Localiser, ObjectFix, Reference};
 pub use plan::{plan_from_output, prepare_plan, PlanError, PreparedPlan};
 pub use primitive::Limits;
 pub use sampling::bracket_sample;

@@ -62,6 +62,18 @@ pub struct ObjectFix {
     pub components: u16,
 }
 
+/// Where a grasp expects its object, robot frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reference {
+    /// The component nearest this point in x, y wins (`None`: the one nearest the image
+    /// centre).
+    pub near: Option<Vec3>,
+    /// The plan's grasp point: with a profile `grasp_window`, the chosen component's
+    /// position and top come from its points within the window around it (see
+    /// [`DepthLimits::grasp_window`]).
+    pub focus: Option<Vec3>,
+}
+
 /// Per-component sums gathered during the flood fill.
 #[derive(Clone, Copy, Default)]
 struct Component {
@@ -115,33 +127,18 @@ impl Localiser {
         limits: &DepthLimits,
         ceiling: f32,
     ) -> Result<ObjectFix, LocaliseError> {
-        self.locate_near(obs, k, limits, ceiling, None)
+        self.locate_near(obs, k, limits, ceiling, Reference::default())
     }
 
-    /// As [`Localiser::locate`], but with `near` (robot frame) the object nearest that
-    /// point in x, y wins instead of the one nearest the image centre.
+    /// As [`Localiser::locate`], with the grasp's [`Reference`]: the object nearest
+    /// `near` wins, and its fix is read within the grasp window around `focus`.
     pub fn locate_near(
         &mut self,
         obs: &DepthObservation,
         k: &Intrinsics,
         limits: &DepthLimits,
         ceiling: f32,
-        near: Option<Vec3>,
-    ) -> Result<ObjectFix, LocaliseError> {
-        self.locate_focused(obs, k, limits, ceiling, near, None)
-    }
-
-    /// As [`Localiser::locate_near`]; with `focus` (the plan's grasp point) and a
-    /// profile `grasp_window`, the chosen component's position and top come from its
-    /// points within the window around the focus (see [`DepthLimits::grasp_window`]).
-    pub fn locate_focused(
-        &mut self,
-        obs: &DepthObservation,
-        k: &Intrinsics,
-        limits: &DepthLimits,
-        ceiling: f32,
-        near: Option<Vec3>,
-        focus: Option<Vec3>,
+        Reference { near, focus }: Reference,
     ) -> Result<ObjectFix, LocaliseError> {
         let depth = &obs.depth;
         depth.validate().map_err(LocaliseError::BadImage)?;

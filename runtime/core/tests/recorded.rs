@@ -4,7 +4,7 @@
 
 mod common;
 
-use awda_core::{LocaliseError, Localiser, ObjectFix};
+use awda_core::{LocaliseError, Localiser, ObjectFix, Reference};
 use awda_schema::profile::DepthLimits;
 use awda_schema::{DepthObservation, DepthUnit, DepthView, Intrinsics, Pose, Vec3};
 use common::profile;
@@ -69,22 +69,25 @@ impl Fixture {
     }
 
     /// Localises as the executor does (ceiling: the fingertips less the minimum height).
-    fn locate(&self, limits: &DepthLimits, near: Option<Vec3>) -> Result<ObjectFix, LocaliseError> {
+    fn locate_with(&self, limits: &DepthLimits, r: Reference) -> Result<ObjectFix, LocaliseError> {
         let ceiling = self.tcp[2] - limits.min_object_height;
-        Localiser::default().locate_near(&self.observation(), &self.k, limits, ceiling, near)
+        Localiser::default().locate_near(&self.observation(), &self.k, limits, ceiling, r)
     }
 
-    /// As the executor localises during a grasp: nearest the plan's point, windowed on it.
+    /// Nearest `near`, no grasp window.
+    fn locate(&self, limits: &DepthLimits, near: Option<Vec3>) -> Result<ObjectFix, LocaliseError> {
+        self.locate_with(limits, Reference { near, focus: None })
+    }
+
+    /// As during a grasp: nearest the plan's point, windowed on it.
     fn locate_grasp(&self, limits: &DepthLimits) -> Result<ObjectFix, LocaliseError> {
-        let ceiling = self.tcp[2] - limits.min_object_height;
-        let (near, focus) = (Some(self.guess), Some(self.guess));
-        Localiser::default().locate_focused(
-            &self.observation(),
-            &self.k,
+        let at = Some(self.guess);
+        self.locate_with(
             limits,
-            ceiling,
-            near,
-            focus,
+            Reference {
+                near: at,
+                focus: at,
+            },
         )
     }
 

@@ -8,11 +8,11 @@ use crate::manifest::{check_manifest, manifest_beside, parse_manifest};
 use awda_core::{camera_differs, plan_from_output, CameraModel, PlanError};
 #[cfg(feature = "onnx")]
 use awda_schema::manifest::ONNX_METADATA_KEY;
-#[cfg(feature = "onnx")]
-use tract_onnx::prelude::InferenceModelExt;
 use awda_schema::{CameraMatrix, Manifest, Plan};
 use std::path::{Path, PathBuf};
 use tract_nnef::prelude::*;
+#[cfg(feature = "onnx")]
+use tract_onnx::prelude::InferenceModelExt;
 use tract_onnx_opl::WithOnnx;
 
 /// How to load a model.
