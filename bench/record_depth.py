@@ -24,8 +24,9 @@ REPO = Path(__file__).resolve().parents[1]
 
 def _object_position(scene) -> np.ndarray:
     if hasattr(scene, "observation"):  # robosuite: [tcp, gripper, target object]
-        return np.asarray(scene.observation()[4:7], np.float64)
-    return np.asarray(scene.env.unwrapped._get_pos_objects()[:3], np.float64)
+        return np.array(scene.observation()[4:7], np.float64)
+    # a copy: the env returns a view of its state, which the episode then moves
+    return np.array(scene.env.unwrapped._get_pos_objects()[:3], np.float64)
 
 
 def record(
@@ -50,17 +51,19 @@ def record(
     runner_ref: list = []
 
     def capture(view):
+        obs = original(view)  # the wire's own u16 millimetres: the fixture's format
         if "depth" not in captured:
             scene = runner_ref[0].scene
             captured.update(
-                depth=np.array(view.depth, np.float32),
+                depth=bytes(obs.depth.data),
+                shape=view.depth.shape,
                 position=np.asarray(view.position, np.float64),
                 rotation=np.asarray(view.rotation, np.float64),
                 k=view.intrinsics,
                 tcp=np.asarray(scene.tcp(), np.float64),
                 object=_object_position(scene),
             )
-        return original(view)
+        return obs
 
     bridge.wire.depth = capture
     with tempfile.TemporaryDirectory() as tmp:
@@ -89,12 +92,10 @@ def record(
         )
     # the grasp waypoint: the first one whose attribute (object in gripper) is on
     guess = next(w["position"] for w in row["plan"] if w["attributes"] & 1)
-    mm = np.round(captured["depth"] * 1000.0)
-    mm = np.where((mm > 0) & (mm <= 65535), mm, 0).astype("<u2")
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.depth").write_bytes(mm.tobytes())
+    (out / f"{name}.depth").write_bytes(captured["depth"])
     k = captured["k"]
-    h, w = mm.shape
+    h, w = captured["shape"]
     vec = lambda v: " ".join(f"{float(x):.6f}" for x in np.ravel(v))
     fx, fy, cx, cy = (float(x) for x in k)
     text = [
