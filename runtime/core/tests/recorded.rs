@@ -91,6 +91,16 @@ impl Fixture {
         )
     }
 
+    /// The fix is on the object (within 2 cm in x, y) and its top between the object's
+    /// centre and `top_below`.
+    fn assert_found(&self, f: &ObjectFix, top_below: f32) {
+        assert!(self.xy_error(f) < 0.02, "{f:?} vs object {:?}", self.object);
+        assert!(
+            f.position[2] > self.object[2] && f.position[2] < top_below,
+            "{f:?}"
+        );
+    }
+
     fn xy_error(&self, f: &ObjectFix) -> f32 {
         let (dx, dy) = (
             f.position[0] - self.object[0],
@@ -106,12 +116,8 @@ fn sweep_into_puck_is_found_on_the_raised_table() {
     let limits = profile().depth;
     for near in [Some(fx.guess), None] {
         let f = fx.locate(&limits, near).unwrap();
-        assert!(fx.xy_error(&f) < 0.02, "{f:?} vs object {:?}", fx.object);
         // the puck's top: above its centre, at most its height above it
-        assert!(
-            f.position[2] > fx.object[2] && f.position[2] < fx.object[2] + 0.04,
-            "{f:?}"
-        );
+        fx.assert_found(&f, fx.object[2] + 0.04);
         assert!(f.pixels < 1000, "{f:?}");
     }
 }
@@ -150,11 +156,7 @@ fn pick_out_of_hole_peg_is_found_below_the_table_top() {
     let limits = profile().depth;
     for near in [Some(fx.guess), None] {
         let f = fx.locate(&limits, near).unwrap();
-        assert!(fx.xy_error(&f) < 0.02, "{f:?} vs object {:?}", fx.object);
-        assert!(
-            f.position[2] > fx.object[2] && f.position[2] < 0.05,
-            "{f:?}"
-        );
+        fx.assert_found(&f, 0.05);
     }
 }
 
@@ -166,11 +168,7 @@ fn handle_pull_side_handle_is_found_on_its_housing() {
     let limits = profile().depth;
     assert!(limits.grasp_window > 0.0);
     let f = fx.locate_grasp(&limits).unwrap();
-    assert!(fx.xy_error(&f) < 0.02, "{f:?} vs object {:?}", fx.object);
-    assert!(
-        f.position[2] > fx.object[2] && f.position[2] < fx.object[2] + 0.03,
-        "{f:?}"
-    );
+    fx.assert_found(&f, fx.object[2] + 0.03);
     let whole = DepthLimits {
         grasp_window: 0.0,
         ..limits
