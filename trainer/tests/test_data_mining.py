@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from awda.data.mining import MiningParams, mine_object_in_gripper
+from awda.data.mining import (
+    EXECUTOR_ATTRIBUTES,
+    MiningParams,
+    mine_executor_attributes,
+    mine_hand_closed,
+    mine_object_in_gripper,
+)
 
 
 def sequence(n_open: int, closing: int, plateau: float, n_hold: int, n_release: int = 0):
@@ -128,3 +134,24 @@ def test_closing_on_nothing_in_sim() -> None:
     arr = rec.arrays()
     assert arr["gripper"][-1] < 0.31  # the jaws met
     assert not mine_object_in_gripper(arr["gripper"], arr["action"]).any()
+
+
+def test_hand_closed_is_the_close_command() -> None:
+    s, a = sequence(10, 13, 0.30, 40)  # closes on nothing: no grasp, but a closed hand
+    attr = mine_executor_attributes(s, a)
+    assert attr.shape == (s.size, len(EXECUTOR_ATTRIBUTES)) and attr.dtype == np.uint8
+    assert not attr[:, 0].any()
+    assert not attr[:10, 1].any() and attr[10:, 1].all()
+    # the command threshold is the grasp's
+    a[:, 3] = 0.05
+    assert not mine_hand_closed(a).any()
+    assert mine_hand_closed(a, MiningParams(close_cmd=0.05)).all()
+
+
+@pytest.mark.parametrize(("task", "closed"), [("handle-pull-v3", True), ("door-lock-v3", False)])
+def test_experts_push_with_the_hand_they_need(task: str, closed: bool) -> None:
+    """handle-pull's expert lifts the handle with a closed hand, door-lock's turns the
+    lock with an open one: the attribute says which (docs/BENCHMARKS.md)."""
+    arr = _expert(task, 0)
+    hand = mine_hand_closed(arr["action"])
+    assert hand[20:].mean() > 0.9 if closed else hand.mean() < 0.1

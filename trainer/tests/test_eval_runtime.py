@@ -60,6 +60,32 @@ def test_oracle_episode_through_the_runtime(scene):
     assert any(w["attributes"] & 1 for w in r.plan), r.plan  # object-in-gripper waypoints
 
 
+def test_hand_closed_is_the_runtimes_second_attribute():
+    """button-press-wall's expert presses with a closed hand past the wall: its oracle
+    plan succeeds with the "hand closed" bit (EXECUTOR_ATTRIBUTES[1]) and fails without
+    it, so the runtime reads bit 1 as the Python side writes it."""
+    from awda.eval import conversions as wire
+    from awda.eval.expert import expert_reference
+    from awda.eval.oracle import fit_oracle
+    from awda.families.metaworld.scene import Scene
+
+    task, seed = "button-press-wall-v3", 500_000_000
+    with Scene(task, image_size=112, depth_size=112) as sc:
+        fit = fit_oracle(expert_reference(sc, task, seed), sc.camera_matrix, iters=100)
+        assert (fit.bits & 2).any(), fit.bits
+        results = []
+        for bits in (fit.bits, fit.bits & ~2):
+            b = Bridge([RUNTIME, "--profile", str(DEFAULT_PROFILE)], read_profile(DEFAULT_PROFILE))
+            try:
+                results.append(b.run(sc, 0, seed, plan=wire.waypoints(fit.xyz, bits)))
+            finally:
+                b.drop()
+    closed, open_ = results
+    assert closed.fault is None and open_.fault is None
+    assert closed.success, closed.trace
+    assert not open_.success
+
+
 def test_runtime_killed_mid_episode_is_a_recorded_failure(scene):
     b = Bridge(
         [RUNTIME, "--profile", str(DEFAULT_PROFILE)],

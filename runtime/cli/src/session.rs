@@ -6,6 +6,7 @@
 //! before the next.
 
 use crate::{debug, info, warn};
+use awda_core::table::{HAND_CLOSED, OBJECT_IN_GRIPPER};
 use awda_core::{bracket_sample, Executor, ExecutorEvent, Limits, TransitionTable};
 use awda_infer::Model;
 use awda_schema::message::{
@@ -471,19 +472,15 @@ impl Session {
     }
 }
 
-/// A fresh executor for `profile` with the transition table of `model`'s attributes.
+/// A fresh executor for `profile` with the transition table of `model`'s attributes;
+/// without a model (plans sent by SetPlan) every attribute the runtime knows.
 fn fresh_executor(profile: &RobotProfile, model: Option<&Model>) -> Executor {
-    let attributes = model.map_or(1, |m| m.manifest().attributes.len());
-    // The grasp attribute is "object_in_gripper" wherever the model lists it.
-    let bit = model
-        .and_then(|m| {
-            m.manifest()
-                .attributes
-                .iter()
-                .position(|a| a.as_str() == "object_in_gripper")
-        })
-        .unwrap_or(0);
-    let table = TransitionTable::object_in_gripper(attributes, bit);
+    let table = match model {
+        Some(m) => {
+            TransitionTable::for_attributes(m.manifest().attributes.iter().map(|a| a.as_str()))
+        }
+        None => TransitionTable::for_attributes([OBJECT_IN_GRIPPER, HAND_CLOSED]),
+    };
     Executor::new(
         Limits::from_profile(profile),
         table,

@@ -8,7 +8,7 @@
 use crate::grasp::Grasp;
 use crate::localise::{LocaliseError, Localiser, ObjectFix, Reference};
 use crate::plan::{prepare_plan, PlanError, PreparedPlan};
-use crate::primitive::{Active, Limits, Outcome};
+use crate::primitive::{Active, Hand, Limits, Outcome};
 use crate::safety::{finite3, hold, sanitise, Watchdog};
 use crate::table::TransitionTable;
 use awda_schema::message::{Command, EpisodeSummary, PlanReport, State};
@@ -400,7 +400,13 @@ impl Executor {
     /// `slip_steps`: the object is gone. Said once per grasp (the grasp is then either
     /// redone or forgotten).
     fn slipped(&mut self, gripper: f32) -> bool {
-        let carrying = matches!(self.active, Some(Active::Move { close: true, .. }));
+        let carrying = matches!(
+            self.active,
+            Some(Active::Move {
+                hand: Hand::Holding,
+                ..
+            })
+        );
         let empty = gripper <= self.lim.gripper.closed_on_nothing;
         if !carrying || self.holding.is_none() || !empty {
             self.empty_steps = 0;

@@ -64,15 +64,32 @@ impl Limits {
     }
 }
 
+/// The hand during a straight-line move.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hand {
+    /// Open (a free move).
+    Open,
+    /// Closed on nothing, as for pushing or pulling with the fingertips.
+    Closed,
+    /// Closed on the grasped object (a carry: a slip is watched for).
+    Holding,
+}
+
+impl Hand {
+    fn closed(self) -> bool {
+        self != Hand::Open
+    }
+}
+
 /// A primitive in progress.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Active {
-    /// Straight-line move; `close` keeps the gripper closed (carry).
+    /// Straight-line move.
     Move {
         /// The move.
         mv: MoveTo,
-        /// Gripper closed while moving.
-        close: bool,
+        /// The hand while moving.
+        hand: Hand,
     },
     /// Grasp.
     Grasp(Grasp),
@@ -105,11 +122,15 @@ impl Active {
         match t {
             Transition::Move => Active::Move {
                 mv: MoveTo::new(target),
-                close: false,
+                hand: Hand::Open,
+            },
+            Transition::MoveClosed => Active::Move {
+                mv: MoveTo::new(target),
+                hand: Hand::Closed,
             },
             Transition::Carry => Active::Move {
                 mv: MoveTo::new(target),
-                close: true,
+                hand: Hand::Holding,
             },
             Transition::Grasp => Active::Grasp(Grasp::new(target)),
             Transition::ReleaseThenMove => Active::Release(ReleaseThenMove::new(target)),
@@ -119,8 +140,11 @@ impl Active {
     /// The primitive as reported on the wire.
     pub fn primitive(&self) -> Primitive {
         match self {
-            Active::Move { close: false, .. } => Primitive::Move,
-            Active::Move { close: true, .. } => Primitive::Carry,
+            Active::Move {
+                hand: Hand::Holding,
+                ..
+            } => Primitive::Carry,
+            Active::Move { .. } => Primitive::Move,
             Active::Grasp(_) => Primitive::Grasp,
             Active::Release(_) => Primitive::Release,
         }
@@ -171,8 +195,8 @@ impl Active {
             want_depth,
         };
         match self {
-            Active::Move { mv, close } => match mv.step(tcp, &lim.motion, &lim.action) {
-                MoveStep::Delta(d) => act(d, *close, false),
+            Active::Move { mv, hand } => match mv.step(tcp, &lim.motion, &lim.action) {
+                MoveStep::Delta(d) => act(d, hand.closed(), false),
                 MoveStep::Reached => Outcome::Done { held: None },
                 MoveStep::TimedOut => Outcome::Aborted,
             },

@@ -9,6 +9,11 @@
 use awda_schema::{AttributeMask, Primitive};
 use heapless::Vec;
 
+/// The attribute that selects grasp, carry and release.
+pub const OBJECT_IN_GRIPPER: &str = "object_in_gripper";
+/// The attribute that closes the hand during a free move.
+pub const HAND_CLOSED: &str = "hand_closed";
+
 /// Most rules a table holds.
 pub const MAX_RULES: usize = 32;
 
@@ -17,6 +22,9 @@ pub const MAX_RULES: usize = 32;
 pub enum Transition {
     /// Free-space straight-line move, gripper open.
     Move,
+    /// Free-space straight-line move with the hand closed on nothing (pushing, pulling
+    /// or pressing with the fingertips); no slip is watched for.
+    MoveClosed,
     /// Grasp the object at the waypoint (which ends lifted above it).
     Grasp,
     /// Straight-line move with the gripper closed.
@@ -29,7 +37,7 @@ impl Transition {
     /// The primitive reported on the wire.
     pub fn primitive(self) -> Primitive {
         match self {
-            Transition::Move => Primitive::Move,
+            Transition::Move | Transition::MoveClosed => Primitive::Move,
             Transition::Grasp => Primitive::Grasp,
             Transition::Carry => Primitive::Carry,
             Transition::ReleaseThenMove => Primitive::Release,
@@ -86,6 +94,48 @@ impl TransitionTable {
                 after,
                 transition,
             });
+        }
+        t
+    }
+
+    /// The table for a model's attribute names: METHOD.md's four primitives on
+    /// "object_in_gripper" (bit 0 when absent), and where "hand_closed" is listed, a
+    /// free move towards a waypoint that has it on runs with the hand closed.
+    pub fn for_attributes<'a>(names: impl IntoIterator<Item = &'a str>) -> Self {
+        let (mut k, mut grasp, mut hand) = (0, None, None);
+        for (i, name) in names.into_iter().enumerate() {
+            k = i + 1;
+            match name {
+                OBJECT_IN_GRIPPER => grasp = grasp.or(Some(i)),
+                HAND_CLOSED => hand = hand.or(Some(i)),
+                _ => {}
+            }
+        }
+        let grasp = grasp.unwrap_or(0);
+        let base = Self::object_in_gripper(k.max(1), grasp);
+        let Some(hand) = hand.filter(|&h| h != grasp && h < 8) else {
+            return base;
+        };
+        let (g, h) = (
+            AttributeMask(0).with(grasp, true),
+            AttributeMask(0).with(hand, true),
+        );
+        let mut t = Self::new(base.attributes());
+        // in front of the object rules, whose 0 -> 0 "move" would match first
+        let _ = t.push(Rule {
+            care: AttributeMask(g.0 | h.0),
+            before: AttributeMask(0),
+            after: h,
+            transition: Transition::MoveClosed,
+        });
+        let _ = t.push(Rule {
+            care: AttributeMask(g.0 | h.0),
+            before: h,
+            after: h,
+            transition: Transition::MoveClosed,
+        });
+        for r in base.rules.iter() {
+            let _ = t.push(*r);
         }
         t
     }
@@ -167,6 +217,48 @@ mod tests {
         assert_eq!(
             t.lookup(AttributeMask(0), AttributeMask(0b01)),
             Transition::Grasp
+        );
+    }
+
+    #[test]
+    fn hand_closed_closes_free_moves_only() {
+        let t = TransitionTable::for_attributes([OBJECT_IN_GRIPPER, HAND_CLOSED]);
+        let (free, hand, obj, both) = (
+            AttributeMask(0b00),
+            AttributeMask(0b10),
+            AttributeMask(0b01),
+            AttributeMask(0b11),
+        );
+        assert_eq!(t.lookup(free, hand), Transition::MoveClosed);
+        assert_eq!(t.lookup(hand, hand), Transition::MoveClosed);
+        assert_eq!(t.lookup(hand, free), Transition::Move);
+        assert_eq!(t.lookup(free, free), Transition::Move);
+        // the object attribute rules whatever the hand bit says
+        assert_eq!(t.lookup(hand, both), Transition::Grasp);
+        assert_eq!(t.lookup(both, both), Transition::Carry);
+        assert_eq!(t.lookup(obj, hand), Transition::ReleaseThenMove);
+        assert_eq!(t.lookup(both, hand), Transition::ReleaseThenMove);
+    }
+
+    #[test]
+    fn names_pick_the_bits() {
+        // a k = 1 model: the paper's table, no closed-hand moves
+        let one = TransitionTable::for_attributes([OBJECT_IN_GRIPPER]);
+        assert_eq!(one, TransitionTable::object_in_gripper(1, 0));
+        // listed in another order, or beside an attribute without rules
+        let t = TransitionTable::for_attributes(["pressing", HAND_CLOSED, OBJECT_IN_GRIPPER]);
+        assert_eq!(t.attributes(), 3);
+        assert_eq!(
+            t.lookup(AttributeMask(0), AttributeMask(0b010)),
+            Transition::MoveClosed
+        );
+        assert_eq!(
+            t.lookup(AttributeMask(0), AttributeMask(0b100)),
+            Transition::Grasp
+        );
+        assert_eq!(
+            t.lookup(AttributeMask(0), AttributeMask(0b001)),
+            Transition::Move
         );
     }
 }

@@ -5,7 +5,7 @@ mod common;
 use awda_core::{plan_from_output, CameraModel, ExecutorEvent};
 use awda_schema::message::{Command, State};
 use awda_schema::{AttributeMask, CameraMatrix, HoldReason, Plan, Primitive, Status, Waypoint};
-use common::{executor, executor_with_retries, profile, Block, SimRobot};
+use common::{executor, executor_with_hand, executor_with_retries, profile, Block, SimRobot};
 
 fn plan(points: &[([f32; 3], u8)]) -> Plan {
     let mut p = Plan::default();
@@ -108,6 +108,44 @@ fn pick_and_place_moves_the_block() {
     assert!(robot.held.is_none(), "released");
     let s = exec.summary(true);
     assert_eq!((s.waypoints_reached, s.aborts), (4, 0), "{s:?}");
+}
+
+#[test]
+fn hand_closed_moves_close_the_hand_and_the_grasp_still_opens_it() {
+    let mut exec = executor_with_hand();
+    exec.start_episode(3, profile().eye_in_hand.intrinsics);
+    // push with the closed hand, then an ordinary pick and place (bit 1: hand closed)
+    let p = plan(&[
+        ([0.0, 0.6, 0.1], 0b10),
+        ([0.0, 0.7, 0.05], 0b10),
+        ([0.0, 0.7, 0.02], 0b11),
+        (GOAL, 0b11),
+        ([0.15, 0.8, 0.25], 0),
+    ]);
+    exec.set_plan(&p).unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
+    let cmds = run(&mut exec, &mut robot, 800);
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+    let first_grasp = cmds
+        .iter()
+        .position(|c| c.primitive == Primitive::Grasp)
+        .expect("a grasp ran");
+    // every free move before the grasp closed the hand, and it read closed on nothing
+    assert!(cmds[..first_grasp]
+        .iter()
+        .all(|c| c.primitive == Primitive::Move && c.action.gripper == 1.0));
+    assert!(
+        robot.held.is_none() && at_goal(&robot),
+        "{:?}",
+        robot.blocks
+    );
+    // closed on nothing while moving is no slip: nothing redone, nothing missed
+    assert!(!exec
+        .events()
+        .iter()
+        .any(|e| matches!(e, ExecutorEvent::Slipped(_) | ExecutorEvent::GraspMissed(_))));
+    // the last waypoint has the hand open again
+    assert_eq!(cmds.last().unwrap().action.gripper, -1.0);
 }
 
 #[test]

@@ -1,4 +1,6 @@
-"""Attribute mining: "object in gripper" from gripper opening and commands only (METHOD.md).
+"""Attribute mining from gripper opening and commands only.
+
+"object in gripper" (METHOD.md):
 
     g_t = c_t  and  (s_{t+d} - s_t > delta)  and  (s_t > closed_on_nothing)
 
@@ -7,6 +9,10 @@ jaws have stopped closing; the third rejects jaws that stopped because they met 
 other. g is smoothed with a forward box filter (width `window`, kept where the sum is
 >= `min_hits`); the grasp onset is the first kept step + `onset_delay`, and the
 attribute is 1 from the onset on wherever c_t holds.
+
+"hand closed" is c_t itself: Meta-World's experts push, pull and press with the hand
+closed in some tasks and open in others (docs/BENCHMARKS.md, "The hand during free
+moves"); the executor closes the hand on a free move towards a waypoint that has it.
 """
 
 from __future__ import annotations
@@ -14,6 +20,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+# The attributes of plans fitted without a model (oracle, copy-demo), in the order the
+# runtime assumes for a SetPlan without a model (awda-core's `table` module).
+EXECUTOR_ATTRIBUTES = ("object_in_gripper", "hand_closed")
 
 
 @dataclass(frozen=True)
@@ -46,3 +56,16 @@ def mine_object_in_gripper(
         onset = int(kept[0]) + params.onset_delay
         attr[onset:] = closing[onset:]
     return attr
+
+
+def mine_hand_closed(action: np.ndarray, params: MiningParams = MiningParams()) -> np.ndarray:
+    """Per-step "hand closed" (uint8 [S]): the gripper is commanded closed."""
+    return (np.asarray(action, dtype=np.float64)[:, 3] >= params.close_cmd).astype(np.uint8)
+
+
+def mine_executor_attributes(
+    gripper: np.ndarray, action: np.ndarray, params: MiningParams = MiningParams()
+) -> np.ndarray:
+    """uint8 [S, 2]: the `EXECUTOR_ATTRIBUTES` columns."""
+    grasp = mine_object_in_gripper(gripper, action, params)
+    return np.stack((grasp, mine_hand_closed(action, params)), 1)

@@ -12,10 +12,10 @@ from awda.families.scene import Scene
 
 @dataclass(frozen=True)
 class Reference:
-    """The expert's trajectory in one variation, with its mined attribute."""
+    """The expert's trajectory in one variation, with its mined attributes."""
 
     tcp: np.ndarray  # [S, 3]
-    attributes: np.ndarray  # [S, 1] uint8
+    attributes: np.ndarray  # [S, k] uint8; column 0 "object in gripper"
     success: bool
     object_start: np.ndarray  # [3] the task's object at the start (`Scene.observed`)
 
@@ -25,7 +25,7 @@ class Reference:
 
     @property
     def grasps(self) -> bool:
-        return bool(self.attributes.any())
+        return bool(self.attributes[:, 0].any())
 
     def interaction_point(self) -> np.ndarray:
         """First grasp point when the expert grasps, else its final tcp (docs/DESIGN.md)."""
@@ -35,10 +35,10 @@ class Reference:
 
 def expert_reference(scene: Scene, task: str, seed: int, steps_after_success: int = 5) -> Reference:
     """Roll the task's scripted expert in variation `seed`; stop a few steps after success.
-    Its grasp attribute is mined with the family's `cpu` data preset."""
+    Its attributes (`EXECUTOR_ATTRIBUTES`) are mined with the family's `cpu` data preset."""
     from awda.data import rollout
     from awda.data.config import load_config
-    from awda.data.mining import mine_object_in_gripper
+    from awda.data.mining import mine_executor_attributes
     from awda.families import registry
 
     family = registry.of_task(task)
@@ -48,10 +48,10 @@ def expert_reference(scene: Scene, task: str, seed: int, steps_after_success: in
     rec = rollout.run_expert(scene, seed, ctrl, steps_after_success)
     arrays = rec.arrays()
     mining = load_config(family.data_config, "cpu").mining
-    attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], mining)
+    attr = mine_executor_attributes(arrays["gripper"], arrays["action"], mining)
     return Reference(
         tcp=arrays["tcp"].astype(np.float64),
-        attributes=attr[:, None].astype(np.uint8),
+        attributes=attr.astype(np.uint8),
         success=bool(arrays["success"].any()),
         object_start=scene.observed(obs0).object,
     )

@@ -154,9 +154,11 @@ class EpisodeRunner:
 
 
 def demo_reference(path: str | None):  # noqa: ANN201 - awda.eval.expert.Reference
-    """The recorded path of an eval-pool demo as an expert reference."""
+    """The recorded path of an eval-pool demo as an expert reference, its attributes
+    mined as the oracle's are (the stored column 0 kept)."""
     import numpy as np
 
+    from awda.data.mining import mine_hand_closed
     from awda.data.storage import load_trajectory
     from awda.eval.expert import Reference
 
@@ -165,7 +167,9 @@ def demo_reference(path: str | None):  # noqa: ANN201 - awda.eval.expert.Referen
     traj = load_trajectory(path)
     return Reference(
         tcp=traj.tcp.astype(np.float64),
-        attributes=traj.attributes[:, :1].astype(np.uint8),
+        attributes=np.stack((traj.attributes[:, 0], mine_hand_closed(traj.action)), 1).astype(
+            np.uint8
+        ),
         success=bool(traj.success.any()),
         object_start=np.full(3, np.nan),
     )

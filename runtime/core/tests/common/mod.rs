@@ -28,6 +28,20 @@ pub fn executor_with_retries(n: u16) -> Executor {
     executor_for(p)
 }
 
+/// An executor for the Sawyer with every attribute the runtime knows
+/// ("object_in_gripper", "hand_closed").
+pub fn executor_with_hand() -> Executor {
+    let p = profile();
+    Executor::new(
+        Limits::from_profile(&p),
+        TransitionTable::for_attributes([
+            awda_core::table::OBJECT_IN_GRIPPER,
+            awda_core::table::HAND_CLOSED,
+        ]),
+        p.eye_in_hand.intrinsics,
+    )
+}
+
 fn executor_for(p: RobotProfile) -> Executor {
     Executor::new(
         Limits::from_profile(&p),
