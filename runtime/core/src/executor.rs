@@ -3,10 +3,12 @@
 //! It owns the plan, the running primitive, the localiser's buffers and the safety
 //! state. Every path through [`Executor::step`] ends in a [`Command`]; bad input,
 //! missing depth, a late state, a timed-out primitive or an earlier error all give the
-//! safe hold (zero delta, gripper command unchanged) with the reason in the status.
+//! safe hold (zero delta, gripper command unchanged) with the reason in the status. A
+//! completed plan instead keeps servoing to its last waypoint.
 
 use crate::grasp::Grasp;
 use crate::localise::{LocaliseError, Localiser, ObjectFix, Reference};
+use crate::motion::move_delta;
 use crate::plan::{prepare_plan, PlanError, PreparedPlan};
 use crate::primitive::{Active, Hand, Limits, Outcome};
 use crate::safety::{finite3, hold, sanitise, Watchdog};
@@ -339,11 +341,8 @@ impl Executor {
             }
             let Some(active) = self.active.as_mut() else {
                 self.asked_depth = false;
-                return self.command(
-                    hold(self.last_gripper),
-                    Primitive::Hold,
-                    Status::PlanComplete,
-                );
+                let action = self.settle(tcp);
+                return self.command(action, Primitive::Hold, Status::PlanComplete);
             };
             let primitive = active.primitive();
             match active.step(tcp, gripper, fix.take(), &self.lim) {
@@ -389,6 +388,18 @@ impl Executor {
                 }
             }
         }
+    }
+
+    /// After the last waypoint: keep servoing to it with the hand as it is. A move stops
+    /// within its tolerance, and a grasp as the last waypoint ends lifted above it; the
+    /// plan's end is where the task is done (Meta-World's experts end there pressing,
+    /// pulling or holding), so the hold is active, not a zero delta.
+    fn settle(&self, tcp: Vec3) -> awda_schema::Action {
+        let mut action = hold(self.last_gripper);
+        if let Some(w) = self.plan.as_ref().and_then(|p| p.plan.waypoints.last()) {
+            action.delta = move_delta(tcp, w.position, self.lim.motion.gain, &self.lim.action);
+        }
+        action
     }
 
     /// True while the active grasp has localised an object at least once.

@@ -111,6 +111,38 @@ fn pick_and_place_moves_the_block() {
 }
 
 #[test]
+fn a_completed_plan_keeps_servoing_to_its_last_waypoint() {
+    let mut exec = executor();
+    exec.start_episode(4, profile().eye_in_hand.intrinsics);
+    let last = [0.1, 0.7, 0.1];
+    exec.set_plan(&plan(&[([0.0, 0.6, 0.15], 0), (last, 0)]))
+        .unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![]);
+    let n = run(&mut exec, &mut robot, 500).len() as u64;
+    let at_completion = dist(robot.tcp, last);
+    assert!(at_completion <= profile().motion.tolerance);
+    // the move stopped within its tolerance; the hold that follows closes the rest
+    let after: Vec<Command> = (0..40)
+        .map(|t| {
+            let c = exec.step(&robot.state(false), (n + t) * 12);
+            robot.apply(&c);
+            c
+        })
+        .collect();
+    assert!(after
+        .iter()
+        .all(|c| c.status == Status::PlanComplete && c.primitive == Primitive::Hold));
+    assert!(dist(robot.tcp, last) < 0.002, "{:?}", robot.tcp);
+    assert!(after
+        .last()
+        .unwrap()
+        .action
+        .delta
+        .iter()
+        .all(|x| x.abs() < 0.02));
+}
+
+#[test]
 fn hand_closed_moves_close_the_hand_and_the_grasp_still_opens_it() {
     let mut exec = executor_with_hand();
     exec.start_episode(3, profile().eye_in_hand.intrinsics);
