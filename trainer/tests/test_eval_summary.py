@@ -140,13 +140,15 @@ def test_the_per_task_table_says_why_and_links_the_first_failure():
     for i, r in enumerate(rows):
         r.update(mode="oracle", steps=100 + i, oracle_loss=0.1 * i, picture=f"pictures/{i}.png")
         r["summary"] = {"aborts": 1}
+        r["expert"] = {"success": i < 2}  # the expert failed the third variation too
     rows[2]["failure"] = "object_dropped"
     s = summarise(rows)
     d = s["oracle"]["detail"]["sweep-v3"]
     assert d["median_steps"] == 100 and d["aborts"] == 3 and d["picture"] == "pictures/1.png"
     assert d["failures"] == {"ran_out_of_steps": 1, "object_dropped": 1}
     assert math.isclose(d["fit_loss"], 0.1)
+    assert d["expert"] == [2, 3, 1]
     text = to_markdown(s)
     why = "object_dropped 1, ran_out_of_steps 1"
-    row = f"| sweep-v3 | 100 | {why} | 3 | 0.100 | [png](pictures/1.png) |"
+    row = f"| sweep-v3 | 100 | {why} | 3 | 0.100 | 2/3 (1/2) | [png](pictures/1.png) |"
     assert row in text

@@ -94,8 +94,10 @@ def _runtime_count(row: dict[str, Any], key: str) -> int:
 
 def _task_detail(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """One task's episodes: median steps of the successes, failures by reason, primitives
-    aborted, the oracle's median fit loss (oracle rows) and the first failure's picture."""
+    aborted, the oracle's median fit loss (oracle rows), the scripted expert's successes
+    in the same variations (and this policy's among those), the first failure's picture."""
     steps = sorted(r["steps"] for r in rows if r["success"])
+    expert = [r for r in rows if (r.get("expert") or {}).get("success")]
     fits = sorted(r["oracle_loss"] for r in rows if r.get("oracle_loss") is not None)
     failed = [r for r in rows if not r["success"]]
     return {
@@ -103,6 +105,7 @@ def _task_detail(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "failures": dict(Counter(r["failure"] for r in failed)),
         "aborts": sum(_runtime_count(r, "aborts") for r in rows),
         "fit_loss": fits[len(fits) // 2] if fits else None,
+        "expert": [len(expert), len(rows), sum(bool(r["success"]) for r in expert)],
         "picture": next((r["picture"] for r in failed if r.get("picture")), None),
     }
 
@@ -112,17 +115,20 @@ def _detail_lines(mode: str, detail: dict[str, dict[str, Any]]) -> list[str]:
     lines = [
         "",
         f"Per task, {mode}: median steps of successes, failures, primitives aborted, "
-        "median oracle fit loss, first failing episode's picture",
+        "median oracle fit loss, the expert's successes in the same variations (this "
+        "policy's successes among them), first failing episode's picture",
         "",
-        "| task | steps | failures | aborts | fit loss | picture |",
-        "|---|---|---|---|---|---|",
+        "| task | steps | failures | aborts | fit loss | expert | picture |",
+        "|---|---|---|---|---|---|---|",
     ]
     for t, d in sorted(detail.items()):
         fails = ", ".join(f"{k} {v}" for k, v in sorted(d["failures"].items())) or "-"
         fit = "-" if d["fit_loss"] is None else f"{d['fit_loss']:.3f}"
         pic = f"[png]({d['picture']})" if d["picture"] else "-"
         steps = "-" if d["median_steps"] is None else str(d["median_steps"])
-        lines.append(f"| {t} | {steps} | {fails} | {d['aborts']} | {fit} | {pic} |")
+        ok, n, both = d.get("expert", (0, 0, 0))
+        expert = f"{ok}/{n} ({both}/{ok})"
+        lines.append(f"| {t} | {steps} | {fails} | {d['aborts']} | {fit} | {expert} | {pic} |")
     return lines
 
 
