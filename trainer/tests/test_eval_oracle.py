@@ -53,3 +53,17 @@ def test_fit_finds_the_grasp_and_improves_the_loss():
     assert on[0] >= 1
     assert np.linalg.norm(plan.xyz[on[0] - 1] - ref.interaction_point()) < 0.02
     assert np.linalg.norm(plan.xyz[-1] - ref.tcp[-1]) < 0.02
+
+
+def test_path_error_measures_what_the_segments_miss():
+    from awda.eval.oracle import path_error
+
+    start = np.zeros(3)
+    xyz = np.array([[1.0, 0, 0], [1.0, 1.0, 0]])
+    on_path = np.array([[0.5, 0, 0], [1.0, 0.5, 0], [1.0, 1.0, 0]])
+    assert path_error(on_path, start, xyz) < 1e-9
+    # a point 3 cm off the first segment, the rest on it: the 100th percentile is 3 cm
+    off = np.concatenate((on_path, [[0.25, 0.03, 0]]))
+    assert abs(path_error(off, start, xyz, q=100) - 3.0) < 1e-9
+    # the fitted pick-place path follows its expert within a few centimetres
+    assert fit_oracle(_ref(), CAM, iters=100).fit_cm < 3.0

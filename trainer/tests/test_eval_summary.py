@@ -139,6 +139,7 @@ def test_the_per_task_table_says_why_and_links_the_first_failure():
     rows = [_row("oracle", "sweep-v3", i, i == 0) for i in range(3)]
     for i, r in enumerate(rows):
         r.update(mode="oracle", steps=100 + i, oracle_loss=0.1 * i, picture=f"pictures/{i}.png")
+        r["oracle_fit_cm"] = 1.0 + i
         r["summary"] = {"aborts": 1}
         r["expert"] = {"success": i < 2}  # the expert failed the third variation too
     rows[2]["failure"] = "object_dropped"
@@ -150,5 +151,5 @@ def test_the_per_task_table_says_why_and_links_the_first_failure():
     assert d["expert"] == [2, 3, 1]
     text = to_markdown(s)
     why = "object_dropped 1, ran_out_of_steps 1"
-    row = f"| sweep-v3 | 100 | {why} | 3 | 0.100 | 2/3 (1/2) | [png](pictures/1.png) |"
+    row = f"| sweep-v3 | 100 | {why} | 3 | 0.100 | 2.0 | 2/3 (1/2) | [png](pictures/1.png) |"
     assert row in text

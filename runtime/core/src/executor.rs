@@ -8,7 +8,7 @@
 
 use crate::grasp::Grasp;
 use crate::localise::{LocaliseError, Localiser, ObjectFix, Reference};
-use crate::motion::move_delta;
+use crate::motion::{move_delta, norm, sub};
 use crate::plan::{prepare_plan, PlanError, PreparedPlan};
 use crate::primitive::{Active, Hand, Limits, Outcome};
 use crate::safety::{finite3, hold, sanitise, Watchdog};
@@ -70,6 +70,8 @@ pub struct Executor {
     holding: Option<usize>,
     /// Consecutive carry steps the gripper has read closed on nothing.
     empty_steps: u16,
+    /// Steps spent settling on the last waypoint; `u16::MAX` once settled.
+    settle_steps: u16,
     events: Vec<ExecutorEvent, MAX_EVENTS>,
 }
 
@@ -98,6 +100,7 @@ impl Executor {
             retries: 0,
             holding: None,
             empty_steps: 0,
+            settle_steps: 0,
             events: Vec::new(),
         }
     }
@@ -131,6 +134,7 @@ impl Executor {
         self.retries = 0;
         self.holding = None;
         self.empty_steps = 0;
+        self.settle_steps = 0;
         self.events.clear();
     }
 
@@ -160,6 +164,7 @@ impl Executor {
             prepared.plan.waypoints[0].position,
         ));
         self.index = 0;
+        self.settle_steps = 0;
         self.plan = Some(prepared);
         Ok(report)
     }
@@ -394,11 +399,17 @@ impl Executor {
     /// within its tolerance, and a grasp as the last waypoint ends lifted above it; the
     /// plan's end is where the task is done (Meta-World's experts end there pressing,
     /// pulling or holding), so the hold is active, not a zero delta.
-    fn settle(&self, tcp: Vec3) -> awda_schema::Action {
+    fn settle(&mut self, tcp: Vec3) -> awda_schema::Action {
         let mut action = hold(self.last_gripper);
-        if let Some(w) = self.plan.as_ref().and_then(|p| p.plan.waypoints.last()) {
-            action.delta = move_delta(tcp, w.position, self.lim.motion.gain, &self.lim.action);
+        let Some(w) = self.plan.as_ref().and_then(|p| p.plan.waypoints.last()) else {
+            return action;
+        };
+        if self.settle_steps >= self.lim.motion.max_steps || norm(sub(w.position, tcp)) <= 0.002 {
+            self.settle_steps = u16::MAX;
+            return action;
         }
+        self.settle_steps += 1;
+        action.delta = move_delta(tcp, w.position, self.lim.motion.gain, &self.lim.action);
         action
     }
 

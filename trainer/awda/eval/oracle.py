@@ -32,6 +32,18 @@ class OraclePlan:
     attributes: np.ndarray  # [5, k] raw outputs
     bits: np.ndarray  # [5] attribute bit masks
     loss: float  # the 5-set's soft-DTW
+    fit_cm: float  # how far the expert's path strays from the plan's polyline (path_error)
+
+
+def path_error(tcp: np.ndarray, start: np.ndarray, xyz: np.ndarray, q: float = 95.0) -> float:
+    """The q-th percentile over the expert's points [S, 3] of their distance (cm) to the
+    polyline start -> waypoints [K, 3]: what five straight segments cannot follow."""
+    a = np.concatenate((np.asarray(start, float)[None], xyz[:-1]))  # segment starts [K, 3]
+    d = xyz - a  # [K, 3]
+    rel = tcp[:, None, :] - a[None]  # [S, K, 3]
+    t = np.clip((rel * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-12), 0.0, 1.0)
+    gap = np.linalg.norm(rel - t[..., None] * d, axis=-1).min(1)  # [S]
+    return float(np.percentile(gap, q) * 100.0)
 
 
 def five_set_loss(
@@ -108,4 +120,5 @@ def fit_oracle(
     xyz = back_project(five[..., :3], cam)[0].numpy().astype(np.float64)
     attr = five[0, :, 3:].numpy().astype(np.float64)
     bits = ((attr > THRESHOLD) * (1 << np.arange(attr.shape[1]))).sum(1).astype(int)
-    return OraclePlan(xyz=xyz, attributes=attr, bits=bits, loss=best)
+    fit_cm = path_error(ref.tcp, ref.tcp[0], xyz)
+    return OraclePlan(xyz=xyz, attributes=attr, bits=bits, loss=best, fit_cm=fit_cm)

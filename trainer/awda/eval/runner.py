@@ -134,6 +134,7 @@ class EpisodeRunner:
                 "interaction_point": [round(float(x), 4) for x in ref.interaction_point()],
             },
             "oracle_loss": oracle.loss if oracle else None,
+            "oracle_fit_cm": round(oracle.fit_cm, 2) if oracle else None,
             "seconds": round(time.perf_counter() - t0, 3),
         }
         if self.s.pictures:

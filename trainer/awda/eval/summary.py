@@ -99,12 +99,14 @@ def _task_detail(rows: list[dict[str, Any]]) -> dict[str, Any]:
     steps = sorted(r["steps"] for r in rows if r["success"])
     expert = [r for r in rows if (r.get("expert") or {}).get("success")]
     fits = sorted(r["oracle_loss"] for r in rows if r.get("oracle_loss") is not None)
+    cms = sorted(r["oracle_fit_cm"] for r in rows if r.get("oracle_fit_cm") is not None)
     failed = [r for r in rows if not r["success"]]
     return {
         "median_steps": steps[len(steps) // 2] if steps else None,
         "failures": dict(Counter(r["failure"] for r in failed)),
         "aborts": sum(_runtime_count(r, "aborts") for r in rows),
         "fit_loss": fits[len(fits) // 2] if fits else None,
+        "fit_cm": cms[len(cms) // 2] if cms else None,
         "expert": [len(expert), len(rows), sum(bool(r["success"]) for r in expert)],
         "picture": next((r["picture"] for r in failed if r.get("picture")), None),
     }
@@ -115,20 +117,23 @@ def _detail_lines(mode: str, detail: dict[str, dict[str, Any]]) -> list[str]:
     lines = [
         "",
         f"Per task, {mode}: median steps of successes, failures, primitives aborted, "
-        "median oracle fit loss, the expert's successes in the same variations (this "
+        "median oracle fit loss and fit error (cm: 95th percentile of the expert path's "
+        "distance to the plan's polyline), the expert's successes in the same variations (this "
         "policy's successes among them), first failing episode's picture",
         "",
-        "| task | steps | failures | aborts | fit loss | expert | picture |",
-        "|---|---|---|---|---|---|---|",
+        "| task | steps | failures | aborts | fit loss | fit cm | expert | picture |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for t, d in sorted(detail.items()):
         fails = ", ".join(f"{k} {v}" for k, v in sorted(d["failures"].items())) or "-"
         fit = "-" if d["fit_loss"] is None else f"{d['fit_loss']:.3f}"
+        cm = "-" if d.get("fit_cm") is None else f"{d['fit_cm']:.1f}"
         pic = f"[png]({d['picture']})" if d["picture"] else "-"
         steps = "-" if d["median_steps"] is None else str(d["median_steps"])
         ok, n, both = d.get("expert", (0, 0, 0))
         expert = f"{ok}/{n} ({both}/{ok})"
-        lines.append(f"| {t} | {steps} | {fails} | {d['aborts']} | {fit} | {expert} | {pic} |")
+        row = f"| {t} | {steps} | {fails} | {d['aborts']} | {fit} | {cm} | {expert} | {pic} |"
+        lines.append(row)
     return lines
 
 
