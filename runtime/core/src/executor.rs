@@ -8,7 +8,7 @@
 
 use crate::grasp::Grasp;
 use crate::localise::{LocaliseError, Localiser, ObjectFix, Reference};
-use crate::motion::{move_delta, norm, sub};
+use crate::motion::move_delta;
 use crate::plan::{prepare_plan, PlanError, PreparedPlan};
 use crate::primitive::{Active, Hand, Limits, Outcome};
 use crate::safety::{finite3, hold, sanitise, Watchdog};
@@ -70,8 +70,8 @@ pub struct Executor {
     holding: Option<usize>,
     /// Consecutive carry steps the gripper has read closed on nothing.
     empty_steps: u16,
-    /// Steps spent settling on the last waypoint; `u16::MAX` once settled.
-    settle_steps: u16,
+    /// The last waypoint's primitive ran out of steps (blocked): no settling.
+    ended_blocked: bool,
     events: Vec<ExecutorEvent, MAX_EVENTS>,
 }
 
@@ -100,7 +100,7 @@ impl Executor {
             retries: 0,
             holding: None,
             empty_steps: 0,
-            settle_steps: 0,
+            ended_blocked: false,
             events: Vec::new(),
         }
     }
@@ -134,7 +134,7 @@ impl Executor {
         self.retries = 0;
         self.holding = None;
         self.empty_steps = 0;
-        self.settle_steps = 0;
+        self.ended_blocked = false;
         self.events.clear();
     }
 
@@ -164,7 +164,7 @@ impl Executor {
             prepared.plan.waypoints[0].position,
         ));
         self.index = 0;
-        self.settle_steps = 0;
+        self.ended_blocked = false;
         self.plan = Some(prepared);
         Ok(report)
     }
@@ -386,6 +386,7 @@ impl Executor {
                     self.aborts = self.aborts.saturating_add(1);
                     self.event(ExecutorEvent::Aborted(self.index as u8, primitive));
                     self.advance();
+                    self.ended_blocked = self.active.is_none();
                     // Hold this step (the safe action), asking for depth if the next
                     // primitive will want it.
                     let next_depth = self.active.as_ref().is_some_and(|a| a.wants_depth());
@@ -398,18 +399,17 @@ impl Executor {
     /// After the last waypoint: keep servoing to it with the hand as it is. A move stops
     /// within its tolerance, and a grasp as the last waypoint ends lifted above it; the
     /// plan's end is where the task is done (Meta-World's experts end there pressing,
-    /// pulling or holding), so the hold is active, not a zero delta.
-    fn settle(&mut self, tcp: Vec3) -> awda_schema::Action {
+    /// pulling or holding), so the hold is active, not a zero delta. Not after a last
+    /// primitive that ran out of steps: it is blocked by contact, and the zero hold keeps
+    /// the push it has built up (measured: docs/BENCHMARKS.md, "The plan's end").
+    fn settle(&self, tcp: Vec3) -> awda_schema::Action {
         let mut action = hold(self.last_gripper);
-        let Some(w) = self.plan.as_ref().and_then(|p| p.plan.waypoints.last()) else {
-            return action;
-        };
-        if self.settle_steps >= self.lim.motion.max_steps || norm(sub(w.position, tcp)) <= 0.002 {
-            self.settle_steps = u16::MAX;
+        if self.ended_blocked {
             return action;
         }
-        self.settle_steps += 1;
-        action.delta = move_delta(tcp, w.position, self.lim.motion.gain, &self.lim.action);
+        if let Some(w) = self.plan.as_ref().and_then(|p| p.plan.waypoints.last()) {
+            action.delta = move_delta(tcp, w.position, self.lim.motion.gain, &self.lim.action);
+        }
         action
     }
 

@@ -143,6 +143,34 @@ fn a_completed_plan_keeps_servoing_to_its_last_waypoint() {
 }
 
 #[test]
+fn a_plan_whose_last_move_is_blocked_ends_in_a_zero_hold() {
+    let mut exec = executor();
+    exec.start_episode(5, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.0, 0.6, 0.15], 0), ([0.1, 0.7, 0.1], 0)]))
+        .unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![]);
+    // a wall 2 cm along the last move: the hand stops there however hard it is pushed
+    let mut wall: Option<[f32; 3]> = None;
+    let cmds = run_with(&mut exec, &mut robot, 400, |robot, c| {
+        if c.waypoint == 1 && c.primitive == Primitive::Move {
+            let w = *wall.get_or_insert(robot.tcp);
+            robot.tcp = w;
+        }
+    });
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+    assert_eq!(exec.summary(false).aborts, 1);
+    let n = cmds.len() as u64;
+    for t in 0..20 {
+        let c = exec.step(&robot.state(false), (n + t) * 12);
+        assert_eq!(c.status, Status::PlanComplete);
+        assert_eq!(
+            c.action.delta, [0.0; 3],
+            "the push built up against the wall is kept"
+        );
+    }
+}
+
+#[test]
 fn hand_closed_moves_close_the_hand_and_the_grasp_still_opens_it() {
     let mut exec = executor_with_hand();
     exec.start_episode(3, profile().eye_in_hand.intrinsics);
