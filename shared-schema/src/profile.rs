@@ -27,6 +27,10 @@ pub struct GripperProfile {
     pub closed_on_nothing: f32,
     /// Steps a close or open takes to settle.
     pub settle_steps: u16,
+    /// Release while already moving to the next waypoint (as Meta-World's experts let
+    /// go of a swept puck at speed) instead of opening in place first. Off by default.
+    #[serde(default)]
+    pub release_on_the_move: bool,
 }
 
 /// Axis-aligned box the tool centre point must stay in, robot frame.

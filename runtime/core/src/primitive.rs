@@ -210,7 +210,13 @@ impl Active {
                 GraspStep::Aborted => Outcome::Aborted,
             },
             Active::Release(r) => {
-                match r.step(tcp, lim.gripper.settle_steps, &lim.motion, &lim.action) {
+                // on the move: no wait in place, the hand opens while it moves on
+                let wait = if lim.gripper.release_on_the_move {
+                    0
+                } else {
+                    lim.gripper.settle_steps
+                };
+                match r.step(tcp, wait, &lim.motion, &lim.action) {
                     ReleaseStep::Opening => act([0.0; 3], false, false),
                     ReleaseStep::Moving(MoveStep::Delta(d)) => act(d, false, false),
                     ReleaseStep::Moving(MoveStep::Reached) => Outcome::Done { held: None },

@@ -278,3 +278,26 @@ fn release_opens_in_place_then_moves() {
         ReleaseStep::Moving(MoveStep::Reached)
     );
 }
+
+#[test]
+fn release_on_the_move_opens_while_moving() {
+    use awda_core::primitive::{Active, Outcome};
+    use awda_core::Transition;
+    let (tcp, target) = ([0.0, 0.7, 0.1], [0.1, 0.7, 0.1]);
+    let first = |on_the_move: bool| {
+        let mut l = limits();
+        l.gripper.release_on_the_move = on_the_move;
+        let mut a = Active::start(Transition::ReleaseThenMove, target);
+        match a.step(tcp, 0.5, None, &l) {
+            Outcome::Act { action, .. } => action,
+            other => panic!("{other:?}"),
+        }
+    };
+    let (in_place, moving) = (first(false), first(true));
+    let open = limits().gripper.open;
+    assert_eq!((in_place.delta, in_place.gripper), ([0.0; 3], open));
+    assert!(
+        moving.delta[0] > 0.5 && moving.gripper == open,
+        "{moving:?}"
+    );
+}

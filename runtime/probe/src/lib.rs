@@ -30,6 +30,7 @@ fn limits() -> Limits {
             close: 1.0,
             closed_on_nothing: 0.3,
             settle_steps: 20,
+            release_on_the_move: true,
         },
         workspace: Workspace {
             low: [-0.5, 0.35, 0.0],

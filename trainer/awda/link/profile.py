@@ -12,7 +12,7 @@ import tomllib
 from awda.link.limits import MAX_NAME_LEN
 from awda.link.manifest import write_atomic
 from awda.link.messages import Intrinsics, Pose, Vec3
-from awda.link.wire import F32, U16, U32, Str, Struct
+from awda.link.wire import BOOL, F32, U16, U32, Str, Struct
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,7 @@ class GripperProfile:
     close: Annotated[float, F32]
     closed_on_nothing: Annotated[float, F32]
     settle_steps: Annotated[int, U16]
+    release_on_the_move: Annotated[bool, BOOL] = False
 
 
 @dataclass(frozen=True)
