@@ -4,8 +4,9 @@
 mod common;
 
 use awda_schema::message::State;
+use awda_schema::Status;
 use awda_schema::{AttributeMask, Plan, Primitive, Waypoint};
-use common::{camera_pose, executor, observation, profile, render, Block};
+use common::{camera_pose, executor, executor_with_hand, observation, profile, render, Block};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -116,4 +117,39 @@ fn control_steps_allocate_nothing() {
     });
     assert_eq!(located, 2, "localisation ran");
     assert_eq!(n, 0, "grasp steps with localisation allocated");
+
+    // a move with the hand closed, then the plan's end, settling on its last waypoint
+    let mut exec = Box::new(executor_with_hand());
+    exec.start_episode(3, k);
+    let mut closed = Plan::default();
+    closed
+        .waypoints
+        .push(Waypoint {
+            position: [0.0, 0.7, 0.15],
+            attributes: AttributeMask(0b10),
+        })
+        .unwrap();
+    exec.set_plan(&closed).unwrap();
+    let mut last = None;
+    let n = allocations_during(|| {
+        for i in 0..20 {
+            // away from the waypoint for 10 steps, then 5 mm from it (inside the tolerance)
+            let z = if i < 10 { 0.2 } else { 0.155 };
+            let s = State {
+                step: i,
+                tcp: [0.0, 0.7, z],
+                gripper: 0.3,
+                depth: None,
+            };
+            let c = exec.step(&s, i as u64);
+            if i < 10 {
+                assert_eq!((c.primitive, c.action.gripper), (Primitive::Move, 1.0));
+            }
+            last = Some(c);
+        }
+    });
+    let c = last.unwrap();
+    assert_eq!(c.status, Status::PlanComplete);
+    assert!(c.action.delta[2] < 0.0, "settling towards the waypoint");
+    assert_eq!(n, 0, "closed-hand moves and settling allocated");
 }
