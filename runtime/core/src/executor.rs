@@ -70,8 +70,8 @@ pub struct Executor {
     holding: Option<usize>,
     /// Consecutive carry steps the gripper has read closed on nothing.
     empty_steps: u16,
-    /// The last waypoint's primitive ran out of steps (blocked): no settling.
-    ended_blocked: bool,
+    /// Whether the plan's end is held by servoing to the last waypoint (see `settle`).
+    settles: bool,
     events: Vec<ExecutorEvent, MAX_EVENTS>,
 }
 
@@ -100,7 +100,7 @@ impl Executor {
             retries: 0,
             holding: None,
             empty_steps: 0,
-            ended_blocked: false,
+            settles: false,
             events: Vec::new(),
         }
     }
@@ -134,7 +134,7 @@ impl Executor {
         self.retries = 0;
         self.holding = None;
         self.empty_steps = 0;
-        self.ended_blocked = false;
+        self.settles = false;
         self.events.clear();
     }
 
@@ -164,7 +164,7 @@ impl Executor {
             prepared.plan.waypoints[0].position,
         ));
         self.index = 0;
-        self.ended_blocked = false;
+        self.settles = false;
         self.plan = Some(prepared);
         Ok(report)
     }
@@ -381,12 +381,13 @@ impl Executor {
                     self.reached = self.reached.saturating_add(1);
                     self.event(ExecutorEvent::Reached(i));
                     self.advance();
+                    self.settles = primitive != Primitive::Carry;
                 }
                 Outcome::Aborted => {
                     self.aborts = self.aborts.saturating_add(1);
                     self.event(ExecutorEvent::Aborted(self.index as u8, primitive));
                     self.advance();
-                    self.ended_blocked = self.active.is_none();
+                    self.settles = false;
                     // Hold this step (the safe action), asking for depth if the next
                     // primitive will want it.
                     let next_depth = self.active.as_ref().is_some_and(|a| a.wants_depth());
@@ -396,15 +397,16 @@ impl Executor {
         }
     }
 
-    /// After the last waypoint: keep servoing to it with the hand as it is. A move stops
-    /// within its tolerance, and a grasp as the last waypoint ends lifted above it; the
-    /// plan's end is where the task is done (Meta-World's experts end there pressing,
-    /// pulling or holding), so the hold is active, not a zero delta. Not after a last
-    /// primitive that ran out of steps: it is blocked by contact, and the zero hold keeps
-    /// the push it has built up (measured: docs/BENCHMARKS.md, "The plan's end").
+    /// After the last waypoint: keep servoing to it with the hand as it is, where the
+    /// last primitive was a move or a grasp. A move stops within its tolerance, and a
+    /// grasp as the last waypoint ends lifted above it, while Meta-World's experts end
+    /// there pressing, pulling or holding. A zero hold instead after a carry, whose
+    /// loaded hand still catches up with the motion it was commanded, and after a
+    /// primitive that ran out of steps, blocked by contact: the zero hold keeps the push
+    /// built up against the obstacle (docs/BENCHMARKS.md, "The plan's end").
     fn settle(&self, tcp: Vec3) -> awda_schema::Action {
         let mut action = hold(self.last_gripper);
-        if self.ended_blocked {
+        if !self.settles {
             return action;
         }
         if let Some(w) = self.plan.as_ref().and_then(|p| p.plan.waypoints.last()) {

@@ -171,6 +171,24 @@ fn a_plan_whose_last_move_is_blocked_ends_in_a_zero_hold() {
 }
 
 #[test]
+fn a_plan_that_ends_carrying_ends_in_a_zero_hold() {
+    let mut exec = executor();
+    exec.start_episode(6, profile().eye_in_hand.intrinsics);
+    let p = plan(&[([0.0, 0.7, 0.05], 0), ([0.0, 0.7, 0.02], 1), (GOAL, 1)]);
+    exec.set_plan(&p).unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
+    let cmds = run(&mut exec, &mut robot, 800);
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+    assert!(robot.held.is_some(), "still carrying");
+    let n = cmds.len() as u64;
+    for t in 0..10 {
+        let c = exec.step(&robot.state(false), (n + t) * 12);
+        assert_eq!((c.status, c.action.delta), (Status::PlanComplete, [0.0; 3]));
+        assert_eq!(c.action.gripper, 1.0, "the hand stays closed on the object");
+    }
+}
+
+#[test]
 fn hand_closed_moves_close_the_hand_and_the_grasp_still_opens_it() {
     let mut exec = executor_with_hand();
     exec.start_episode(3, profile().eye_in_hand.intrinsics);
