@@ -248,17 +248,12 @@ mod tests {
         // listed in another order, or beside an attribute without rules
         let t = TransitionTable::for_attributes(["pressing", HAND_CLOSED, OBJECT_IN_GRIPPER]);
         assert_eq!(t.attributes(), 3);
-        assert_eq!(
-            t.lookup(AttributeMask(0), AttributeMask(0b010)),
-            Transition::MoveClosed
-        );
-        assert_eq!(
-            t.lookup(AttributeMask(0), AttributeMask(0b100)),
-            Transition::Grasp
-        );
-        assert_eq!(
-            t.lookup(AttributeMask(0), AttributeMask(0b001)),
-            Transition::Move
-        );
+        for (after, want) in [
+            (0b010, Transition::MoveClosed),
+            (0b100, Transition::Grasp),
+            (0b001, Transition::Move),
+        ] {
+            assert_eq!(t.lookup(AttributeMask(0), AttributeMask(after)), want);
+        }
     }
 }
