@@ -4,7 +4,7 @@
 //! state. Every path through [`Executor::step`] ends in a [`Command`]; bad input,
 //! missing depth, a late state, a timed-out primitive or an earlier error all give the
 //! safe hold (zero delta, gripper command unchanged) with the reason in the status. A
-//! completed plan instead keeps servoing to its last waypoint.
+//! plan completed by a move or a grasp instead keeps servoing to its last waypoint.
 
 use crate::grasp::Grasp;
 use crate::localise::{LocaliseError, Localiser, ObjectFix, Reference};
@@ -403,7 +403,8 @@ impl Executor {
     /// there pressing, pulling or holding. A zero hold instead after a carry, whose
     /// loaded hand still catches up with the motion it was commanded, and after a
     /// primitive that ran out of steps, blocked by contact: the zero hold keeps the push
-    /// built up against the obstacle (docs/BENCHMARKS.md, "The plan's end").
+    /// built up against the obstacle (docs/BENCHMARKS.md: "the hand during free moves,
+    /// and the plan's end").
     fn settle(&self, tcp: Vec3) -> awda_schema::Action {
         let mut action = hold(self.last_gripper);
         if !self.settles {

@@ -121,19 +121,16 @@ impl TransitionTable {
             AttributeMask(0).with(hand, true),
         );
         let mut t = Self::new(base.attributes());
-        // in front of the object rules, whose 0 -> 0 "move" would match first
-        let _ = t.push(Rule {
-            care: AttributeMask(g.0 | h.0),
-            before: AttributeMask(0),
-            after: h,
-            transition: Transition::MoveClosed,
-        });
-        let _ = t.push(Rule {
-            care: AttributeMask(g.0 | h.0),
-            before: h,
-            after: h,
-            transition: Transition::MoveClosed,
-        });
+        // in front of the object rules, whose 0 -> 0 "move" would match first: no object
+        // before (hand either way), no object and the hand closed after
+        for before in [AttributeMask(0), h] {
+            let _ = t.push(Rule {
+                care: AttributeMask(g.0 | h.0),
+                before,
+                after: h,
+                transition: Transition::MoveClosed,
+            });
+        }
         for r in base.rules.iter() {
             let _ = t.push(*r);
         }
