@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 from collections import Counter, defaultdict
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -92,21 +93,24 @@ def _runtime_count(row: dict[str, Any], key: str) -> int:
     return (row.get("summary") or {}).get(key, 0)
 
 
+def _median(values: Iterable[float | None]) -> float | None:
+    """The upper median of the values that are not None; None when there are none."""
+    v = sorted(x for x in values if x is not None)
+    return v[len(v) // 2] if v else None
+
+
 def _task_detail(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """One task's episodes: median steps of the successes, failures by reason, primitives
     aborted, the oracle's median fit loss (oracle rows), the scripted expert's successes
     in the same variations (and this policy's among those), the first failure's picture."""
-    steps = sorted(r["steps"] for r in rows if r["success"])
     expert = [r for r in rows if (r.get("expert") or {}).get("success")]
-    fits = sorted(r["oracle_loss"] for r in rows if r.get("oracle_loss") is not None)
-    cms = sorted(r["oracle_fit_cm"] for r in rows if r.get("oracle_fit_cm") is not None)
     failed = [r for r in rows if not r["success"]]
     return {
-        "median_steps": steps[len(steps) // 2] if steps else None,
+        "median_steps": _median(r["steps"] for r in rows if r["success"]),
         "failures": dict(Counter(r["failure"] for r in failed)),
         "aborts": sum(_runtime_count(r, "aborts") for r in rows),
-        "fit_loss": fits[len(fits) // 2] if fits else None,
-        "fit_cm": cms[len(cms) // 2] if cms else None,
+        "fit_loss": _median(r.get("oracle_loss") for r in rows),
+        "fit_cm": _median(r.get("oracle_fit_cm") for r in rows),
         "expert": [len(expert), len(rows), sum(bool(r["success"]) for r in expert)],
         "picture": next((r["picture"] for r in failed if r.get("picture")), None),
     }
@@ -127,10 +131,10 @@ def _detail_lines(mode: str, detail: dict[str, dict[str, Any]]) -> list[str]:
     for t, d in sorted(detail.items()):
         fails = ", ".join(f"{k} {v}" for k, v in sorted(d["failures"].items())) or "-"
         fit = "-" if d["fit_loss"] is None else f"{d['fit_loss']:.3f}"
-        cm = "-" if d.get("fit_cm") is None else f"{d['fit_cm']:.1f}"
+        cm = "-" if d["fit_cm"] is None else f"{d['fit_cm']:.1f}"
         pic = f"[png]({d['picture']})" if d["picture"] else "-"
         steps = "-" if d["median_steps"] is None else str(d["median_steps"])
-        ok, n, both = d.get("expert", (0, 0, 0))
+        ok, n, both = d["expert"]
         expert = f"{ok}/{n} ({both}/{ok})"
         row = f"| {t} | {steps} | {fails} | {d['aborts']} | {fit} | {cm} | {expert} | {pic} |"
         lines.append(row)
