@@ -209,3 +209,45 @@ def test_the_displacement_gate_scales_the_moves_and_leaves_the_rest_as_it_was(tm
     assert export_onnx(gated, tmp_path / "gated.onnx", manifest)["max_abs_error"] < 1e-4
     with pytest.raises(ValueError, match="displacement_gate needs"):
         WaypointNet(replace(CFG, displacement_gate=True))
+
+
+def test_a_second_attribute_is_read_per_frame_and_copied_into_the_plan(tmp_path) -> None:
+    """k = 2 ("hand closed"): the frame head gives each attribute its own logit, the plan
+    copies each one from the frames the pointer picks, and the graph still exports."""
+    from awda.export.manifest import build_manifest
+    from awda.export.onnx_export import export_onnx
+
+    cfg = replace(CFG, attributes=2)
+    net = WaypointNet(cfg).eval()
+    demo, obs = torch.rand(1, 4, 32, 32, 3), torch.rand(1, 32, 32, 3)
+    with torch.no_grad():
+        last = net.points.net[-1]
+        last.weight[2:].zero_()  # attribute logits: object off (-30), hand on (+30)
+        last.bias[2:] = torch.tensor([-30.0, 30.0])
+        out = net(demo, obs, everything=True)
+    assert out["points"].shape == (1, 5, 5) and out["plan"].shape == (1, 2, 15, 5)
+    attr = out["plan"][0, 0, :, 3:]
+    assert (attr[:, 0] < 0.05).all() and (attr[:, 1] > LABEL_SCALE - 0.05).all()
+    manifest = build_manifest(
+        cfg,
+        model_id="k2",
+        preset="quick",
+        camera=np.eye(4).tolist(),
+        config_hash="cd" * 8,
+        attributes=["object_in_gripper", "hand_closed"],
+        data={"tasks": 1, "trajectories": 2, "synthesized": 0, "heldout_tasks": []},
+    )
+    assert export_onnx(net, tmp_path / "k2.onnx", manifest)["max_abs_error"] < 1e-4
+
+
+def test_point_loss_supervises_every_attribute() -> None:
+    cam = torch.eye(4, dtype=torch.float64).unsqueeze(0)
+    tcp, start = torch.zeros(1, 2, 3), torch.zeros(1, 3)
+    points = torch.zeros(1, 3, 5)
+    labels = torch.tensor([[[0.0, 1.0], [1.0, 1.0]]])
+    right, wrong = points.clone(), points.clone()
+    right[0, :2, 3:] = 30 * (2 * labels[0] - 1)
+    wrong[0, :2, 3:4] = right[0, :2, 3:4]  # attribute 0 right, attribute 1 left at 0
+    cfg = replace(LossConfig(), point_weight=0.0)
+    assert point_loss(right, cam, tcp, start, labels, cfg)[0] < 1e-6
+    assert point_loss(wrong, cam, tcp, start, labels, cfg)[0] > 0.05

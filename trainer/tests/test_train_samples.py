@@ -156,3 +156,32 @@ def test_heldout_task_in_training_data_is_refused(tmp_path, monkeypatch, where) 
     # the control: the same stores without the leaked file are accepted
     leaked.unlink()
     TrainPairs(TrajectoryStore(targets), cfg, TrajectoryStore(demos))
+
+
+def test_a_two_attribute_model_gets_both_columns_and_old_files_are_named(tmp_path) -> None:
+    """model.attributes = 2 trains on (object in gripper, hand closed); a file from before
+    the second attribute is refused with the command that upgrades it, and `awda data
+    remine` does upgrade it."""
+    from awda.data.mining import MiningParams, mine_hand_closed
+    from awda.data.remine import remine
+
+    root = write_dataset(tmp_path, tasks=1, train=3, val=0, synth=0)
+    store = TrajectoryStore(root)
+    cfg = load_config("quick", ["model.attributes=2"]).resolved()
+    s = TrainPairs(store, cfg)[0]
+    assert s["target"].shape == (cfg.data.gt_points, 5) and s["demo_attr"].shape[-1] == 2
+    for e in store.entries():  # as written before the second attribute
+        t = store.load(e)
+        t.attributes, t.attribute_names = t.attributes[:, :1], ["object_in_gripper"]
+        save_trajectory(t, root)
+    with pytest.raises(ValueError, match="awda data remine"):
+        TrainPairs(store, cfg)[0]
+    assert TrainPairs(store, load_config("quick").resolved())[0]["target"].shape[-1] == 4
+    n = len(store)
+    assert remine(root, MiningParams()) == (n, n)
+    for e in store.entries():
+        t = store.load(e)
+        assert t.attribute_names == ["object_in_gripper", "hand_closed"]
+        np.testing.assert_array_equal(t.attributes[:, 1], mine_hand_closed(t.action))
+    assert TrainPairs(store, cfg)[0]["target"].shape[-1] == 5
+    assert remine(root, MiningParams()) == (n, 0)  # nothing left to change

@@ -197,7 +197,7 @@ def cmd_check(args: argparse.Namespace) -> int:
             bad += 1
             continue
         counts[(e.split, e.origin)] += 1
-        grasped[(e.split, e.origin)] += int(t.attributes.any())
+        grasped[(e.split, e.origin)] += int(t.attributes[:, 0].any())
     for (split, origin), n in sorted(counts.items()):
         g = grasped[(split, origin)]
         print(f"{split:5s} {origin:6s} {n:6d} trajectories, {g} with a grasp")

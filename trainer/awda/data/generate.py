@@ -181,15 +181,15 @@ def trajectory_from_rollout(
 ) -> Trajectory | None:
     """A recorded rollout mined, rendered and packed; None when there was none."""
     from awda.data import rollout
-    from awda.data.mining import mine_object_in_gripper
+    from awda.data.mining import mine_executor_attributes
 
     if rec is None or rec.num_states < 2:
         return None
     arrays = rec.arrays()
     if job.origin == "expert":
-        attr = mine_object_in_gripper(arrays["gripper"], arrays["action"], cfg.mining)
-    else:
-        attr = np.zeros(rec.num_states, np.uint8)  # TS never grasps (gripper open)
+        attr = mine_executor_attributes(arrays["gripper"], arrays["action"], cfg.mining)
+    else:  # TS never grasps and never closes the hand
+        attr = np.zeros((rec.num_states, len(ATTRIBUTE_NAMES)), np.uint8)
     steps = rollout.frame_schedule(rec.num_states, cfg.max_frames)
     return Trajectory(
         task=job.task,
@@ -198,7 +198,7 @@ def trajectory_from_rollout(
         split=job.split,
         frames=rollout.render_steps(scene, rec, steps),
         frame_steps=steps,
-        attributes=attr[:, None],
+        attributes=attr,
         camera=scene.camera_matrix.copy(),
         attribute_names=list(ATTRIBUTE_NAMES),
         provenance={**prov, "rollout": info},
@@ -267,7 +267,7 @@ class Worker:
                         slot,
                         seed,
                         steps=traj.num_steps,
-                        grasped=bool(traj.attributes.any()),
+                        grasped=bool(traj.attributes[:, 0].any()),
                         attempts=retry + 1,
                         seconds=time.perf_counter() - t0,
                         cpu_seconds=time.process_time() - c0,

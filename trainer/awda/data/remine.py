@@ -1,7 +1,9 @@
-"""Recompute mined attributes of stored expert trajectories in place (no re-simulation).
+"""Recompute mined attributes of stored trajectories in place (no re-simulation).
 
-Mining reads only the stored gripper opening and commands, so a changed threshold
-needs no new rollouts; each file is rewritten atomically with a fresh checksum.
+Mining reads only the stored gripper opening and commands, so a changed threshold, or a
+file from before the second attribute, needs no new rollouts; each changed file is
+rewritten atomically with a fresh checksum. TS trajectories never grasp (their
+"object in gripper" stays 0) and never close the hand.
 """
 
 from __future__ import annotations
@@ -11,21 +13,24 @@ from pathlib import Path
 
 import numpy as np
 
-from awda.data.mining import MiningParams, mine_object_in_gripper
-from awda.data.storage import TrajectoryStore, save_trajectory
+from awda.data.mining import MiningParams, mine_executor_attributes
+from awda.data.storage import ATTRIBUTE_NAMES, TrajectoryStore, save_trajectory
 
 
 def remine(root: str | Path, params: MiningParams) -> tuple[int, int]:
-    """Re-mine every expert trajectory under `root`; returns (files seen, files changed)."""
+    """Re-mine every trajectory under `root` into `ATTRIBUTE_NAMES`; returns (files seen,
+    files changed)."""
     store = TrajectoryStore(root)
     seen = changed = 0
-    for entry in store.entries(origin="expert"):
+    for entry in store.entries():
         traj = store.load(entry)
         seen += 1
-        attr = mine_object_in_gripper(traj.gripper, traj.action, params)[:, None]
-        if np.array_equal(attr, traj.attributes):
+        attr = mine_executor_attributes(traj.gripper, traj.action, params)
+        if entry.origin != "expert":
+            attr[:, 0] = 0
+        if np.array_equal(attr, traj.attributes) and traj.attribute_names == ATTRIBUTE_NAMES:
             continue
-        traj.attributes = attr
+        traj.attributes, traj.attribute_names = attr, list(ATTRIBUTE_NAMES)
         cfg = dict(traj.provenance.get("config", {}))
         cfg["mining"] = dataclasses.asdict(params)
         traj.provenance = {**traj.provenance, "config": cfg, "remined": True}

@@ -19,11 +19,13 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
+from awda.data.mining import EXECUTOR_ATTRIBUTES
 from awda.data.splits import ALL_HELDOUT_TASKS, SplitViolation
 
 FORMAT_VERSION = 1
 TMP_PREFIX = ".tmp-"
-ATTRIBUTE_NAMES = ["object_in_gripper"]
+# What new files store: the executor's attributes (older files may hold only the first).
+ATTRIBUTE_NAMES = list(EXECUTOR_ATTRIBUTES)
 
 # name -> (dtype, trailing shape; None = the step count S or frame count N decided per file)
 ARRAY_SPECS: dict[str, tuple[str, tuple]] = {

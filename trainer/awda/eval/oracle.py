@@ -103,6 +103,7 @@ def fit_oracle(
             num_steps=ref.num_steps, tcp=ref.tcp.astype(np.float32), attributes=ref.attributes
         ),
         GT_POINTS,
+        ref.attributes.shape[1],
     )
     target = torch.tensor(gt, dtype=torch.float32)[None]
     start = torch.tensor(ref.tcp[0], dtype=torch.float32)[None]

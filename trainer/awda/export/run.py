@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from awda.data.storage import ATTRIBUTE_NAMES
 from awda.export.manifest import build_manifest
 from awda.export.onnx_export import export_onnx
 from awda.model.net import WaypointNet
@@ -58,7 +59,7 @@ def export_run(
         preset=cfg.preset,
         camera=camera.tolist(),
         config_hash=state["config_hash"],
-        attributes=["object_in_gripper"][: cfg.model.attributes],
+        attributes=ATTRIBUTE_NAMES[: cfg.model.attributes],
         data=state.get("data", {}),
     )
     out = Path(out) if out else run_dir / "export" / f"{model_id}.onnx"

@@ -31,29 +31,30 @@ def cell_centres(height: int, width: int) -> torch.Tensor:
 
 
 class FramePointHead(nn.Module):
-    """Fine and coarse trunk maps of one frame -> (u, v, w, grip logit) of the tool."""
+    """Fine and coarse trunk maps of one frame -> (u, v, w, k attribute logits) of the tool
+    (attribute 0 is "object in gripper")."""
 
-    def __init__(self, fine: int, coarse: int, height: int, width: int) -> None:
+    def __init__(self, fine: int, coarse: int, height: int, width: int, attributes: int = 1):
         super().__init__()
         self.net = nn.Sequential(
             nn.Conv2d(fine + coarse, 64, 1),
             nn.ReLU(inplace=True),
             nn.Conv2d(64, 32, 3, 1, 1),
             nn.ReLU(inplace=True),
-            nn.Conv2d(32, 3, 1),  # heatmap logit, depth, grip logit
+            nn.Conv2d(32, 2 + attributes, 1),  # heatmap logit, depth, attribute logits
         )
         self.up = nn.Upsample(size=(height, width), mode="nearest")
         self.register_buffer("grid", cell_centres(height, width), persistent=False)
         self.register_buffer("depth0", torch.zeros(()), persistent=True)
 
     def forward(self, fine: torch.Tensor, coarse: torch.Tensor) -> torch.Tensor:
-        """fine [N, Cf, h, w], coarse [N, Cc, h', w'] -> [N, 4]."""
-        out = self.net(torch.cat((fine, self.up(coarse)), 1)).float().flatten(2)  # [N, 3, hw]
+        """fine [N, Cf, h, w], coarse [N, Cc, h', w'] -> [N, 3 + k]."""
+        out = self.net(torch.cat((fine, self.up(coarse)), 1)).float().flatten(2)  # [N, 2+k, hw]
         p = torch.softmax(out[:, 0], dim=1)
         uv = p @ self.grid
         w = (p * out[:, 1]).sum(1, keepdim=True) + self.depth0
-        grip = (p * out[:, 2]).sum(1, keepdim=True)
-        return torch.cat((uv, w, grip), 1)
+        attr = (p.unsqueeze(1) * out[:, 2:]).sum(2)  # read under the same distribution
+        return torch.cat((uv, w, attr), 1)
 
 
 class MovedHead(nn.Module):
@@ -162,13 +163,14 @@ class DemoPathReadout(nn.Module):
     def forward(
         self, points: torch.Tensor, tokens: torch.Tensor, moved: torch.Tensor | None = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """points [B, T, 4] (u, v, w, grip logit) of the demo frames, tokens [B, h*w, C],
-        moved [B, 2, 3] (with `MovedHead`) -> (plan [B, heads, 15, 3 + k], displacement
-        [B, heads, 2, 3] of object and goal)."""
+        """points [B, T, 3 + k] (u, v, w, attribute logits) of the demo frames, tokens
+        [B, h*w, C], moved [B, 2, 3] (with `MovedHead`) -> (plan [B, heads, 15, 3 + k],
+        displacement [B, heads, 2, 3] of object and goal). A frame head with one attribute
+        ("object in gripper") gives it to every attribute of the plan."""
         alpha = torch.softmax(self.pointer(tokens).float(), dim=-1)  # [B, heads, 15, T]
-        held = torch.sigmoid(points[..., 3:4])
-        path = torch.cat((points[..., :3], held), -1)  # [B, T, 4]
-        copied = torch.einsum("bhwt,btd->bhwd", alpha, path)  # [B, heads, 15, 4]
+        on = torch.sigmoid(points[..., 3:])
+        path = torch.cat((points[..., :3], on), -1)  # [B, T, 3 + k]
+        copied = torch.einsum("bhwt,btd->bhwd", alpha, path)  # [B, heads, 15, 3 + k]
         if self.delta is not None:
             delta = self.delta(tokens).float()  # [B, heads, 2, 3]
         elif moved is not None:
@@ -177,7 +179,7 @@ class DemoPathReadout(nn.Module):
             raise ValueError("this readout takes the displacement from MovedHead")
         gate = copied[..., 3:4]  # held: follow the goal; not yet: follow the object
         moved = copied[..., :3] + (1 - gate) * delta[:, :, :1] + gate * delta[:, :, 1:]
-        attr = (LABEL_SCALE * gate).expand(-1, -1, -1, self.attributes)
+        attr = (LABEL_SCALE * copied[..., 3:]).expand(-1, -1, -1, self.attributes)
         return torch.cat((moved, attr), -1) + self.correction(tokens).float(), delta
 
     def init_depth(self, depth: float) -> None:

@@ -52,11 +52,11 @@ class WaypointNet(nn.Module):
 
     def forward_all(self, demo: torch.Tensor, obs: torch.Tensor) -> dict[str, torch.Tensor]:
         """{"plan": [B, heads, 15, 3 + k]} and, for the demo-path readout, "points":
-        [B, T + 1, 4] (u, v, w, grip logit) of the tool in every frame, o1 last, and "delta":
-        [B, heads, 2, 3], the object's and the goal's (u, v, w) displacement demo -> o1 (as
-        the plan uses it: gated if the model has the gate); with `MovedHead`, "scene"
-        [B, 4, 3]: object then, now, goal then, now (u, v, w), and with its gate "gate"
-        [B, 2]."""
+        [B, T + 1, 3 + k] (u, v, w, attribute logits) of the tool in every frame, o1 last,
+        and "delta": [B, heads, 2, 3], the object's and the goal's (u, v, w) displacement
+        demo -> o1 (as the plan uses it: gated if the model has the gate); with `MovedHead`,
+        "scene" [B, 4, 3]: object then, now, goal then, now (u, v, w), and with its gate
+        "gate" [B, 2]."""
         b, t = demo.shape[:2]
         frames = torch.cat((demo, obs.unsqueeze(1)), 1)  # [B, T + 1, H, W, 3], o1 last
         x = (frames.flatten(0, 1).permute(0, 3, 1, 2) - self.mean) / self.std
@@ -81,9 +81,9 @@ class WaypointNet(nn.Module):
         self, fine: torch.Tensor, x: torch.Tensor, b: int, n: int
     ) -> dict[str, torch.Tensor]:
         """The per-frame heads on the trunk maps of n frames per sample (first = demo frame
-        0, last = o1): "points" [B, n, 4] and, with `MovedHead`, "scene" [B, 4, 3] (and
+        0, last = o1): "points" [B, n, 3 + k] and, with `MovedHead`, "scene" [B, 4, 3] (and
         "gate" [B, 2] if it has one)."""
-        out = {"points": self.points(fine, x).view(b, n, 4)}
+        out = {"points": self.points(fine, x).view(b, n, -1)}
         if self.moved is not None:
             f, c = fine.view(b, n, *fine.shape[1:]), x.view(b, n, *x.shape[1:])
             out["scene"], gate = self.moved(f[:, 0], c[:, 0], f[:, -1], c[:, -1])

@@ -52,17 +52,18 @@ def point_loss(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """The demo-path readout's per-frame supervision; also each point's error [B, T + 1] (m).
 
-    points [B, T + 1, 4] raw (u, v, w, grip logit), demo frames then o1; labels are the
-    recorded tool centre points (demo_tcp [B, T, 3], start [B, 3] for o1) and the demo
-    frames' attributes [B, T, k]. Demo and o1 share the camera (shared augmentation).
+    points [B, T + 1, 3 + k] raw (u, v, w, attribute logits), demo frames then o1; labels
+    are the recorded tool centre points (demo_tcp [B, T, 3], start [B, 3] for o1) and the
+    demo frames' attributes [B, T, k]. Demo and o1 share the camera (shared augmentation).
     """
     xyz = back_project(points[..., :3].float(), camera)
     labels = torch.cat((demo_tcp, start.unsqueeze(1)), 1)
     err = (xyz - labels).abs().sum(-1)  # L1 in metres: robust while the head is far off
     t = demo_tcp.shape[1]
+    k = points.shape[-1] - 3
     grip = torch.nn.functional.binary_cross_entropy_with_logits(
-        points[:, :t, 3].float(),
-        demo_attr[..., 0],
+        points[:, :t, 3:].float(),
+        demo_attr[..., :k],
         pos_weight=torch.tensor(cfg.grip_pos_weight),
     )
     dist = (xyz - labels).norm(dim=-1).detach()

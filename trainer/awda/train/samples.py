@@ -43,10 +43,21 @@ def bracket_indices(n: int, t: int, rng: np.random.Generator | None) -> np.ndarr
     return idx
 
 
-def ground_truth(traj: Trajectory, points: int) -> np.ndarray:
+def attribute_columns(traj: Trajectory, k: int) -> np.ndarray:
+    """[S, k] float: the first k stored attributes (a model learns a prefix of what the
+    data holds, in storage's `ATTRIBUTE_NAMES` order)."""
+    if traj.attributes.shape[1] < k:
+        raise ValueError(
+            f"{traj.task} seed {traj.seed}: {traj.attributes.shape[1]} stored attribute(s) "
+            f"{traj.attribute_names}, the model has {k}: run `awda data remine` on its root"
+        )
+    return traj.attributes[:, :k].astype(np.float32)
+
+
+def ground_truth(traj: Trajectory, points: int, k: int = 1) -> np.ndarray:
     """[points, 3 + k]: tcp and 0/1 attributes at evenly spaced steps of the whole trajectory."""
     steps = np.round(np.linspace(0, traj.num_steps - 1, points)).astype(int)
-    return np.concatenate((traj.tcp[steps], traj.attributes[steps].astype(np.float32)), 1)
+    return np.concatenate((traj.tcp[steps], attribute_columns(traj, k)[steps]), 1)
 
 
 def interaction_point(traj: Trajectory) -> np.ndarray:
@@ -190,22 +201,22 @@ def _sample(
         "obs": torch.from_numpy(obs[0]),
         "camera": torch.from_numpy(camera),
         "start": torch.from_numpy(target.tcp[0].astype(np.float32)),
-        "target": torch.from_numpy(ground_truth(target, cfg.data.gt_points)),
+        "target": torch.from_numpy(ground_truth(target, cfg.data.gt_points, m.attributes)),
         "interaction": torch.from_numpy(interaction_point(target)),
         # the demo's own, for the copy-the-demo baseline of the offline metrics
         "demo_interaction": torch.from_numpy(interaction_point(demo)),
-        **demo_labels(demo, idx),
+        **demo_labels(demo, idx, m.attributes),
         **scene_delta(demo, target, camera, points or {}),
         "head": torch.tensor(head),
     }
 
 
-def demo_labels(demo: Trajectory, idx: np.ndarray) -> dict[str, torch.Tensor]:
+def demo_labels(demo: Trajectory, idx: np.ndarray, k: int = 1) -> dict[str, torch.Tensor]:
     """Privileged labels of the chosen demo frames: tool centre point and attributes."""
     steps = demo.frame_steps[idx]
     return {
         "demo_tcp": torch.from_numpy(demo.tcp[steps].astype(np.float32)),
-        "demo_attr": torch.from_numpy(demo.attributes[steps].astype(np.float32)),
+        "demo_attr": torch.from_numpy(attribute_columns(demo, k)[steps]),
     }
 
 

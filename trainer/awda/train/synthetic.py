@@ -71,9 +71,9 @@ def make_trajectory(
         + [path[-1][None]]
     ).astype(np.float32)
     s = len(tcp)
-    attr = np.zeros((s, 1), np.uint8)
+    attr = np.zeros((s, len(ATTRIBUTE_NAMES)), np.uint8)
     if origin == "expert" and task % 2 == 0:
-        attr[steps:, 0] = 1
+        attr[steps:] = 1  # holding the object, so the hand is closed too
     frame_steps = np.round(np.linspace(0, s - 1, frames)).astype(np.int32)
     obj_at = [tcp[t] if attr[t, 0] else obj for t in frame_steps]  # carried once grasped
     imgs = np.stack(
@@ -81,6 +81,7 @@ def make_trajectory(
     )
     action = np.zeros((s, 4), np.float32)
     action[:-1, :3] = np.clip((tcp[1:] - tcp[:-1]) * 100, -1, 1)
+    action[:, 3] = np.where(attr[:, 0], 1.0, -1.0)
     action[-1] = action[-2]
     return Trajectory(
         task=f"synthetic-{task}-v0",
