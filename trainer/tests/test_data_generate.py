@@ -42,7 +42,7 @@ def test_layout_and_contract(root: Path, cfg) -> None:
         # bracket sampling: 10 equal brackets of the video each hold >= 3 stored frames
         brackets = np.array_split(np.arange(t.frames.shape[0]), 10)
         assert min(len(b) for b in brackets) >= 3 or t.frames.shape[0] == s
-        assert t.tcp.shape == (s, 3) and t.action.shape == (s, 4) and t.attributes.shape == (s, 1)
+        assert t.tcp.shape == (s, 3) and t.action.shape == (s, 4) and t.attributes.shape == (s, 2)
         assert np.all(np.abs(t.action) <= 1)
         np.testing.assert_allclose(t.hand - t.tcp, [[0, 0, 0.045]] * s, atol=0.02)
         assert t.provenance["packages"]["metaworld"] == "3.1.1"
@@ -57,8 +57,10 @@ def test_layout_and_contract(root: Path, cfg) -> None:
 def test_mining_in_generated_data(root: Path) -> None:
     store = TrajectoryStore(root)
     for e in store.entries(origin="expert"):
-        grasped = store.load(e).attributes.any()
-        assert grasped == (e.task == "pick-place-v3"), e
+        t = store.load(e)
+        assert t.attributes[:, 0].any() == (e.task == "pick-place-v3"), e
+        # the second column is the expert's own close command
+        np.testing.assert_array_equal(t.attributes[:, 1], t.action[:, 3] >= 0.1)
 
 
 def test_ts_goes_through_its_targets(root: Path, cfg) -> None:

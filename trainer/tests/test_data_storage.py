@@ -36,7 +36,7 @@ def make_traj(
         hand=rng.normal(size=(steps, 3)).astype(np.float32),
         gripper=rng.uniform(size=steps).astype(np.float32),
         action=rng.uniform(-1, 1, (steps, 4)).astype(np.float32),
-        attributes=(rng.uniform(size=(steps, 1)) > 0.5).astype(np.uint8),
+        attributes=(rng.uniform(size=(steps, 2)) > 0.5).astype(np.uint8),
         success=np.arange(steps) > steps - 3,
         camera=np.eye(4),
         provenance={"note": "test"},
@@ -52,7 +52,9 @@ def test_round_trip(tmp_path: Path) -> None:
         np.testing.assert_array_equal(getattr(u, name), a)
         assert getattr(u, name).dtype == a.dtype
     assert (u.task, u.seed, u.origin, u.split) == ("reach-v3", 7, "expert", "train")
-    assert u.attribute_names == ["object_in_gripper"] and u.provenance == {"note": "test"}
+    assert u.attribute_names == ["object_in_gripper", "hand_closed"] and u.provenance == {
+        "note": "test"
+    }
     assert not list(path.parent.glob(".tmp-*"))
 
 
