@@ -61,11 +61,14 @@ def point_loss(
     err = (xyz - labels).abs().sum(-1)  # L1 in metres: robust while the head is far off
     t = demo_tcp.shape[1]
     k = points.shape[-1] - 3
+    # summed over the attributes: a second one leaves the first one's weight as it was
     grip = torch.nn.functional.binary_cross_entropy_with_logits(
         points[:, :t, 3:].float(),
         demo_attr[..., :k],
         pos_weight=torch.tensor(cfg.grip_pos_weight),
+        reduction="none",
     )
+    grip = grip.mean((0, 1)).sum()
     dist = (xyz - labels).norm(dim=-1).detach()
     return cfg.point_weight * err.mean() + cfg.grip_weight * grip, dist
 
