@@ -27,7 +27,7 @@ CFG = ModelConfig(
 )
 
 
-def _manifest(cfg: ModelConfig, model_id: str) -> dict:
+def _manifest(cfg: ModelConfig, model_id: str, attributes: tuple = ("object_in_gripper",)) -> dict:
     from awda.export.manifest import build_manifest
 
     return build_manifest(
@@ -36,7 +36,7 @@ def _manifest(cfg: ModelConfig, model_id: str) -> dict:
         preset="quick",
         camera=np.eye(4).tolist(),
         config_hash="cd" * 8,
-        attributes=["object_in_gripper"],
+        attributes=list(attributes),
         data={"tasks": 1, "trajectories": 2, "synthesized": 0, "heldout_tasks": []},
     )
 
@@ -214,7 +214,6 @@ def test_the_displacement_gate_scales_the_moves_and_leaves_the_rest_as_it_was(tm
 def test_a_second_attribute_is_read_per_frame_and_copied_into_the_plan(tmp_path) -> None:
     """k = 2 ("hand closed"): the frame head gives each attribute its own logit, the plan
     copies each one from the frames the pointer picks, and the graph still exports."""
-    from awda.export.manifest import build_manifest
     from awda.export.onnx_export import export_onnx
 
     cfg = replace(CFG, attributes=2)
@@ -228,15 +227,7 @@ def test_a_second_attribute_is_read_per_frame_and_copied_into_the_plan(tmp_path)
     assert out["points"].shape == (1, 5, 5) and out["plan"].shape == (1, 2, 15, 5)
     attr = out["plan"][0, 0, :, 3:]
     assert (attr[:, 0] < 0.05).all() and (attr[:, 1] > LABEL_SCALE - 0.05).all()
-    manifest = build_manifest(
-        cfg,
-        model_id="k2",
-        preset="quick",
-        camera=np.eye(4).tolist(),
-        config_hash="cd" * 8,
-        attributes=["object_in_gripper", "hand_closed"],
-        data={"tasks": 1, "trajectories": 2, "synthesized": 0, "heldout_tasks": []},
-    )
+    manifest = _manifest(cfg, "k2", ("object_in_gripper", "hand_closed"))
     assert export_onnx(net, tmp_path / "k2.onnx", manifest)["max_abs_error"] < 1e-4
 
 
