@@ -4,7 +4,9 @@
 # (dense heatmaps over demo frame 0, o1 and their difference; supervised by the recorded
 # object and goal positions) and corrected from o1. The first 10 minutes train the frame head alone; "object in
 # gripper" is weighted up (held frames are ~13 % of all). One crop/translate for demo and
-# o1, no flips, bf16 autocast. The paper's readout on this trunk: `cpu-paper`.
+# o1, no flips, bf16 autocast. Two attributes, "object in gripper" and "hand closed" (k = 2:
+# docs/BENCHMARKS.md, "A second attribute in the model"). The paper's readout on this trunk:
+# `cpu-paper`.
 preset: cpu
 steps: 100000
 minutes: 60
@@ -25,6 +27,7 @@ model:
   frames: 10
   readout: demo_path
   displacement: moved
+  attributes: 2
 augment:
   shared_geometry: true
   flip_h: 0.0
