@@ -165,8 +165,7 @@ class DemoPathReadout(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """points [B, T, 3 + k] (u, v, w, attribute logits) of the demo frames, tokens
         [B, h*w, C], moved [B, 2, 3] (with `MovedHead`) -> (plan [B, heads, 15, 3 + k],
-        displacement [B, heads, 2, 3] of object and goal). A frame head with one attribute
-        ("object in gripper") gives it to every attribute of the plan."""
+        displacement [B, heads, 2, 3] of object and goal)."""
         alpha = torch.softmax(self.pointer(tokens).float(), dim=-1)  # [B, heads, 15, T]
         on = torch.sigmoid(points[..., 3:])
         path = torch.cat((points[..., :3], on), -1)  # [B, T, 3 + k]
@@ -179,7 +178,7 @@ class DemoPathReadout(nn.Module):
             raise ValueError("this readout takes the displacement from MovedHead")
         gate = copied[..., 3:4]  # held: follow the goal; not yet: follow the object
         moved = copied[..., :3] + (1 - gate) * delta[:, :, :1] + gate * delta[:, :, 1:]
-        attr = (LABEL_SCALE * copied[..., 3:]).expand(-1, -1, -1, self.attributes)
+        attr = LABEL_SCALE * copied[..., 3:]  # the frame head has the plan's k attributes
         return torch.cat((moved, attr), -1) + self.correction(tokens).float(), delta
 
     def init_depth(self, depth: float) -> None:
