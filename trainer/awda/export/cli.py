@@ -11,7 +11,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     from awda.export.run import export_run
 
     try:
-        report = export_run(args.run, args.out, args.checkpoint)
+        report = export_run(args.run, args.out, args.checkpoint, args.weights)
     except ExportCheckError as e:
         print(f"export check FAILED: {e}")
         return 1
@@ -29,4 +29,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--run", required=True, help="run folder (holds config.yaml, checkpoints/)")
     p.add_argument("--checkpoint", default=None, help="a checkpoint file (default: the newest)")
     p.add_argument("--out", default=None, help="model path (default <run>/export/<id>.onnx)")
+    p.add_argument(
+        "--weights",
+        choices=("auto", "ema", "raw"),
+        default="auto",
+        help="the averaged weights (auto: where the run kept them) or the optimiser's",
+    )
     p.set_defaults(func=cmd_export)

@@ -11,6 +11,7 @@ from awda.data.storage import ATTRIBUTE_NAMES
 from awda.export.manifest import build_manifest
 from awda.export.onnx_export import export_onnx
 from awda.model.net import WaypointNet
+from awda.train.averaging import run_weights
 from awda.train.checkpoint import list_checkpoints, load_checkpoint
 from awda.train.config import load_config
 
@@ -34,9 +35,13 @@ def _real_inputs(cfg: Any, count: int) -> tuple[list[tuple[np.ndarray, np.ndarra
 
 
 def export_run(
-    run_dir: str | Path, out: str | Path | None = None, checkpoint: str | Path | None = None
+    run_dir: str | Path,
+    out: str | Path | None = None,
+    checkpoint: str | Path | None = None,
+    weights: str = "auto",
 ) -> dict[str, Any]:
-    """Export head 0 of the run's newest (or the given) checkpoint; returns the report."""
+    """Export head 0 of the run's newest (or the given) checkpoint, its averaged weights
+    where it kept them (`weights`: train/averaging.run_weights); returns the report."""
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").is_file():
         raise FileNotFoundError(
@@ -49,10 +54,11 @@ def export_run(
         raise FileNotFoundError(f"{run_dir}: no checkpoint to export (train with `awda train`)")
     state = load_checkpoint(ckpts[-1])
     net = WaypointNet(cfg.model)
-    net.load_state_dict(state["model"])
+    net.load_state_dict(run_weights(state, weights))
     net.eval()
     real, camera = _real_inputs(cfg, 2)
-    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}"
+    raw = "-raw" if weights == "raw" and "ema" in state else ""
+    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{raw}"
     manifest = build_manifest(
         cfg.model,
         model_id=model_id,

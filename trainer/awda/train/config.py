@@ -104,6 +104,13 @@ class Config:
     frames_first_minutes: float = 0.0
     batch_size: int = 30
     lr: float = 5e-4
+    # The budget's last `lr_decay` (fraction of `minutes`, else of `steps`) takes the
+    # learning rate linearly down to `lr_floor` x lr; 0: constant (train/averaging.py).
+    lr_decay: float = 0.0
+    lr_floor: float = 0.1
+    # Per-step decay of the weights' moving average, which validation, reports and export
+    # use; 0: no average, the optimiser's weights are the model.
+    ema: float = 0.0
     weight_decay: float = 0.0  # the authors' AdamW with no decay
     adm: bool = True
     adm_prob: float = 1.0  # the authors' code mixes every sample; the paper keeps some clean

@@ -16,6 +16,7 @@ from awda.model.net import WaypointNet, count_parameters, select_head
 from awda.model.waypoints import project
 from awda.train import ddp
 from awda.train.adm import asymmetric_demo_mixup
+from awda.train.averaging import WeightAverage, lr_factor
 from awda.train.checkpoint import load_latest, save_checkpoint
 from awda.train.config import Config, save_config
 from awda.train.logs import RunLogger
@@ -172,6 +173,10 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     if state is not None:
         opt.load_state_dict(state["optim"])
+    ema = WeightAverage(model, cfg.ema) if cfg.ema else None
+    if ema and state is not None:
+        ema.load_state_dict(state["ema"])
+    judged = ema.module if ema else model  # what validation sees and export ships
     net: torch.nn.Module = model
     if dist.world > 1:
         ids = [dist.device.index] if dist.device.type == "cuda" else None
@@ -192,7 +197,7 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
     metrics: dict[str, Any] = {}
     if logger and step == 0:  # the untrained baseline, so every curve has its start
         for split, loader in val.items():
-            logger.log(split, 0, evaluate(model, loader, cfg.loss, dist.device))
+            logger.log(split, 0, evaluate(judged, loader, cfg.loss, dist.device))
     t_data = t_step = 0.0
     budget = cfg.minutes * 60 if cfg.minutes else float("inf")
     t_start = time.perf_counter() - elapsed
@@ -210,9 +215,14 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
                 gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + step * 97 + dist.rank)
                 demo, obs = asymmetric_demo_mixup(demo, obs, cfg.adm_prob, gen)
             loss, sets, extras = step_loss(net, batch, demo, obs, cfg)
+        progress = max(step / cfg.steps, (time.perf_counter() - t_start) / budget)
+        for group in opt.param_groups:
+            group["lr"] = cfg.lr * lr_factor(progress, cfg.lr_decay, cfg.lr_floor)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
+        if ema:
+            ema.update(model)
         step += 1
         t_data, t_step = t_data + t1 - t0, t_step + time.perf_counter() - t1
         bar.update(1)
@@ -228,6 +238,7 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
                 "samples_per_s": n * cfg.batch_size * dist.world / (t_data + t_step),
                 "ts_share": (batch["head"] == 1).float().mean().item(),
                 "minutes": (time.perf_counter() - t_start) / 60,
+                "lr": opt.param_groups[0]["lr"],
                 **extras,
             }
             logger.log("train", step, row)
@@ -236,7 +247,7 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
         if logger and (step % cfg.val_every == 0 or last):
             for split, loader in val.items():
                 picture = run_dir / "pictures" / f"{split}_{step:08d}.png"
-                metrics[split] = evaluate(model, loader, cfg.loss, dist.device, picture)
+                metrics[split] = evaluate(judged, loader, cfg.loss, dist.device, picture)
                 logger.log(split, step, metrics[split])
             bar.write(
                 f"step {step}: "
@@ -254,6 +265,7 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
                     "step": step,
                     "model": model.state_dict(),
                     "optim": opt.state_dict(),
+                    **({"ema": ema.state_dict()} if ema else {}),
                     "rng": torch.get_rng_state(),
                     "config": cfg.to_dict(),
                     "config_hash": cfg.hash(),

@@ -191,6 +191,7 @@ def to_markdown(run: Path, ckpt: Path, step: int, figures: dict[str, dict]) -> s
 def write_report(run: str | Path, checkpoint: str | Path | None = None, pairs: int = 120) -> Path:
     """Evaluate the run's newest (or given) checkpoint; returns the report's path."""
     from awda.model.net import WaypointNet
+    from awda.train.averaging import run_weights
     from awda.train.checkpoint import list_checkpoints
     from awda.train.config import load_config
 
@@ -199,7 +200,7 @@ def write_report(run: str | Path, checkpoint: str | Path | None = None, pairs: i
     ckpt = Path(checkpoint) if checkpoint else list_checkpoints(run / "checkpoints")[-1]
     state = torch.load(ckpt, map_location="cpu", weights_only=True)
     model = WaypointNet(cfg.model)
-    model.load_state_dict(state["model"])
+    model.load_state_dict(run_weights(state))
     model.eval()
     mean_point = training_mean_point(cfg)
     figures = {s: split_figures(model, cfg, s, pairs, mean_point) for s in ("val", "eval")}
