@@ -24,8 +24,10 @@ def test_the_average_follows_the_weights_at_its_decay() -> None:
     with torch.no_grad():
         model[0].weight.add_(4.0)
         model[1].running_mean.fill_(7.0)
-    avg.update(model)
+    avg.update(model, 1000)
     torch.testing.assert_close(avg.module[0].weight, start + 1.0)  # a quarter of the way
+    avg.update(model, 0)  # the first step: 1/10 stays, the rest follows the weights
+    torch.testing.assert_close(avg.module[0].weight, start + 4.0 - 0.3)
     torch.testing.assert_close(avg.module[1].running_mean, torch.full((2,), 7.0))  # copied
     assert not any(p.requires_grad for p in avg.module.parameters())
     with pytest.raises(ValueError, match="decay"):

@@ -15,7 +15,9 @@ import torch
 
 
 class WeightAverage:
-    """An EMA copy of a model (parameters averaged, buffers copied): `decay` per step."""
+    """An EMA copy of a model (parameters averaged, buffers copied): `decay` per step, less
+    in the first steps ((1 + n) / (10 + n) while that is smaller), so the initial weights
+    do not linger in it (at 0.995 they would still be 29 % of it at step 250)."""
 
     def __init__(self, model: torch.nn.Module, decay: float) -> None:
         if not 0.0 < decay < 1.0:
@@ -26,10 +28,11 @@ class WeightAverage:
             p.requires_grad_(False)
 
     @torch.no_grad()
-    def update(self, model: torch.nn.Module) -> None:
-        """One step: average ← decay · average + (1 − decay) · weights."""
+    def update(self, model: torch.nn.Module, step: int) -> None:
+        """After optimiser step `step` (0-based): average ← d · average + (1 − d) · weights."""
+        d = min(self.decay, (1 + step) / (10 + step))
         mine = list(self.module.parameters())
-        torch._foreach_lerp_(mine, [p.detach() for p in model.parameters()], 1.0 - self.decay)
+        torch._foreach_lerp_(mine, [p.detach() for p in model.parameters()], 1.0 - d)
         for b, src in zip(self.module.buffers(), model.buffers(), strict=True):
             b.copy_(src)
 

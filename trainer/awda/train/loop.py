@@ -222,7 +222,7 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
         loss.backward()
         opt.step()
         if ema:
-            ema.update(model)
+            ema.update(model, step)
         step += 1
         t_data, t_step = t_data + t1 - t0, t_step + time.perf_counter() - t1
         bar.update(1)
