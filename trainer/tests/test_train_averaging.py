@@ -77,3 +77,7 @@ def test_a_run_keeps_resumes_and_exports_its_average(data: Path, tmp_path: Path)
     raw = export_run(tmp_path / "b", tmp_path / "raw.onnx", weights="raw")
     assert ema["max_abs_error"] <= 1e-4 and raw["max_abs_error"] <= 1e-4
     assert (tmp_path / "ema.onnx").read_bytes() != (tmp_path / "raw.onnx").read_bytes()
+    from awda.train.report import write_report
+
+    text = write_report(tmp_path / "b", pairs=4, weights="raw", out=tmp_path / "r.md").read_text()
+    assert "(step 12, raw weights)" in text and "| model |" in text

@@ -164,9 +164,12 @@ FIELDS = [
 ]
 
 
-def to_markdown(run: Path, ckpt: Path, step: int, figures: dict[str, dict]) -> str:
+def to_markdown(
+    run: Path, ckpt: Path, step: int, figures: dict[str, dict], weights: str = "auto"
+) -> str:
     """The report as Markdown tables, one per split."""
-    lines = [f"# Report: {run}", "", f"checkpoint `{ckpt.name}` (step {step})", ""]
+    which = "" if weights == "auto" else f", {weights} weights"
+    lines = [f"# Report: {run}", "", f"checkpoint `{ckpt.name}` (step {step}{which})", ""]
     for split, fig in figures.items():
         if not fig:
             continue
@@ -188,8 +191,15 @@ def to_markdown(run: Path, ckpt: Path, step: int, figures: dict[str, dict]) -> s
     return "\n".join(lines)
 
 
-def write_report(run: str | Path, checkpoint: str | Path | None = None, pairs: int = 120) -> Path:
-    """Evaluate the run's newest (or given) checkpoint; returns the report's path."""
+def write_report(
+    run: str | Path,
+    checkpoint: str | Path | None = None,
+    pairs: int = 120,
+    weights: str = "auto",
+    out: str | Path | None = None,
+) -> Path:
+    """Evaluate the run's newest (or given) checkpoint, its averaged weights where it kept
+    them (`weights`); writes `out` (default <run>/report.md) and returns its path."""
     from awda.model.net import WaypointNet
     from awda.train.averaging import run_weights
     from awda.train.checkpoint import list_checkpoints
@@ -200,18 +210,18 @@ def write_report(run: str | Path, checkpoint: str | Path | None = None, pairs: i
     ckpt = Path(checkpoint) if checkpoint else list_checkpoints(run / "checkpoints")[-1]
     state = torch.load(ckpt, map_location="cpu", weights_only=True)
     model = WaypointNet(cfg.model)
-    model.load_state_dict(run_weights(state))
+    model.load_state_dict(run_weights(state, weights))
     model.eval()
     mean_point = training_mean_point(cfg)
     figures = {s: split_figures(model, cfg, s, pairs, mean_point) for s in ("val", "eval")}
     learning_curve(run, run / "learning_curve.png")
-    path = run / "report.md"
-    path.write_text(to_markdown(run, ckpt, int(state["step"]), figures))
+    path = Path(out) if out else run / "report.md"
+    path.write_text(to_markdown(run, ckpt, int(state["step"]), figures, weights))
     return path
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    path = write_report(args.run, args.checkpoint, args.pairs)
+    path = write_report(args.run, args.checkpoint, args.pairs, args.weights, args.out)
     print(path.read_text())
     return 0
 
@@ -221,5 +231,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("report", help="offline figures of a run beside no-model baselines")
     p.add_argument("run", help="training run folder")
     p.add_argument("--checkpoint", default=None, help="default: the newest")
+    p.add_argument("--weights", choices=("auto", "ema", "raw"), default="auto")
+    p.add_argument("--out", default=None, help="default: <run>/report.md")
     p.add_argument("--pairs", type=int, default=120, help="fixed pairs per split")
     p.set_defaults(func=cmd_report)
