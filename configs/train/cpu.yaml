@@ -13,7 +13,7 @@ minutes: 60
 batch_size: 30
 lr: 5.0e-4
 # The exported model is the weights' moving average: in one 72-minute run the final raw
-# weights scored 0.24 held out and the average 0.56 (docs/BENCHMARKS.md, "Averaged weights").
+# weights scored 0.24 held out and the average 0.56 (docs/BENCHMARKS.md, "averaged weights").
 ema: 0.995
 threads: 2
 bf16: auto  # native bf16 only (AVX-512 bf16 or AMX); fp32 elsewhere

@@ -72,3 +72,22 @@ def test_bf16_auto_follows_the_cpu_and_other_words_are_refused(monkeypatch) -> N
     # a machine's choice: a run resumes on a box that decides otherwise
     a, b = load_config("cpu", ["bf16=true"]), load_config("cpu", ["bf16=false"])
     assert a.resume_key() == b.resume_key()
+
+
+def test_settings_added_later_keep_older_runs_resumable() -> None:
+    """A run from before `ema` and `lr_decay` existed has the same key while they are off;
+    turning one on is another run."""
+    import hashlib
+    import json
+
+    from awda.train.config import RUN_LENGTH_KEYS
+
+    cfg = load_config("quick")
+    d = cfg.to_dict()
+    for key in (*RUN_LENGTH_KEYS, "ema", "lr_decay", "lr_floor"):
+        d.pop(key)
+    d["data"].pop("num_workers")
+    older = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
+    assert cfg.resume_key() == older
+    assert load_config("quick", ["ema=0.99"]).resume_key() != older
+    assert load_config("quick", ["lr_decay=0.2"]).resume_key() != older

@@ -3,7 +3,7 @@ and the learning rate's linear decay over the budget's last part.
 
 At a constant learning rate the weights keep moving after the loss has flattened: a
 resumed k = 2 run lost 0.22 of its validation "within 10 cm" between steps 1250 and 1349
-with no loss spike (docs/BENCHMARKS.md, "Averaged weights"). Both tools take the noise out of the
+with no loss spike (docs/BENCHMARKS.md, "averaged weights"). Both tools take the noise out of the
 weights that are exported, without knowing in advance which step will be the last.
 """
 

@@ -28,6 +28,9 @@ RUN_LENGTH_KEYS = (
     "threads",
     "bf16",  # a machine's choice (see `bf16_pays`): the same model either way
 )
+# Settings added after runs existed: left out of the resume key while at these defaults, so
+# a run from before them still resumes.
+LATER_KEYS = {"ema": 0.0, "lr_decay": 0.0, "lr_floor": 0.1}
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
 
@@ -156,6 +159,9 @@ class Config:
         d = self.to_dict()
         for key in RUN_LENGTH_KEYS:
             d.pop(key)
+        for key, default in LATER_KEYS.items():
+            if d[key] == default:
+                d.pop(key)
         d["data"].pop("num_workers")
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
 
