@@ -29,9 +29,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--run", required=True, help="run folder (holds config.yaml, checkpoints/)")
     p.add_argument("--checkpoint", default=None, help="a checkpoint file (default: the newest)")
     p.add_argument("--out", default=None, help="model path (default <run>/export/<id>.onnx)")
+    from awda.train.averaging import WEIGHTS
+
     p.add_argument(
         "--weights",
-        choices=("auto", "ema", "raw"),
+        choices=WEIGHTS,
         default="auto",
         help="the averaged weights (auto: where the run kept them) or the optimiser's",
     )

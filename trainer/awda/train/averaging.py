@@ -55,10 +55,13 @@ def lr_factor(progress: float, decay: float, floor: float) -> float:
     return 1.0 - (1.0 - floor) * min(1.0, (progress - start) / decay)
 
 
+WEIGHTS = ("auto", "ema", "raw")  # the choices of `--weights` (export, report)
+
+
 def run_weights(state: dict, which: str = "auto") -> dict[str, torch.Tensor]:
     """A checkpoint's weights: "ema" (the average), "raw" (the optimiser's), or "auto"
     (the average where the run kept one)."""
-    if which not in ("auto", "ema", "raw"):
+    if which not in WEIGHTS:
         raise ValueError(f"weights are auto, ema or raw, not {which!r}")
     if which == "ema" and "ema" not in state:
         raise ValueError("this checkpoint has no averaged weights (the run had ema: 0)")

@@ -231,7 +231,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("report", help="offline figures of a run beside no-model baselines")
     p.add_argument("run", help="training run folder")
     p.add_argument("--checkpoint", default=None, help="default: the newest")
-    p.add_argument("--weights", choices=("auto", "ema", "raw"), default="auto")
+    from awda.train.averaging import WEIGHTS
+
+    p.add_argument("--weights", choices=WEIGHTS, default="auto")
     p.add_argument("--out", default=None, help="default: <run>/report.md")
     p.add_argument("--pairs", type=int, default=120, help="fixed pairs per split")
     p.set_defaults(func=cmd_report)
