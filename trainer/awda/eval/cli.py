@@ -60,7 +60,7 @@ def _checkpoint_models(args: argparse.Namespace, out: Path) -> list[Path]:
     return models
 
 
-def _default_profile(tasks: str, metaworld: Path) -> Path:
+def default_profile(tasks: str, metaworld: Path) -> Path:
     """The robot that executes the tasks: their family's profile when they all belong to
     one family other than the default one."""
     from awda.eval.episodes import resolve_tasks
@@ -94,7 +94,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         out=out,
         data_root=Path(args.data) if args.data else None,
         runtime=str(find_runtime(args.runtime)),
-        profile=args.profile or str(_default_profile(args.tasks, DEFAULT_PROFILE)),
+        profile=args.profile or str(default_profile(args.tasks, DEFAULT_PROFILE)),
         pictures=not args.no_pictures,
         video_every=args.video_every,
         max_steps=args.max_steps,

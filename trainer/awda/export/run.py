@@ -14,6 +14,7 @@ from awda.model.net import WaypointNet
 from awda.train.averaging import run_weights
 from awda.train.checkpoint import list_checkpoints, load_checkpoint
 from awda.train.config import load_config
+from awda.train.select import resolve_weights
 
 
 def _real_inputs(cfg: Any, count: int) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
@@ -40,8 +41,9 @@ def export_run(
     checkpoint: str | Path | None = None,
     weights: str = "auto",
 ) -> dict[str, Any]:
-    """Export head 0 of the run's newest (or the given) checkpoint, its averaged weights
-    where it kept them (`weights`: train/averaging.run_weights); returns the report."""
+    """Export head 0 of the run's newest (or the given) checkpoint; `weights` "auto" is
+    what the run chose for it (train/select.py), else its average where kept; returns
+    the report."""
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").is_file():
         raise FileNotFoundError(
@@ -54,6 +56,7 @@ def export_run(
         raise FileNotFoundError(f"{run_dir}: no checkpoint to export (train with `awda train`)")
     state = load_checkpoint(ckpts[-1])
     net = WaypointNet(cfg.model)
+    weights = resolve_weights(run_dir, state, weights)
     net.load_state_dict(run_weights(state, weights))
     net.eval()
     real, camera = _real_inputs(cfg, 2)

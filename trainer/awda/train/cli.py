@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+from typing import Any
 
 
 def _has_training_data(root: Path) -> bool:
@@ -68,6 +69,22 @@ def _mean_of_last(path: Path, k: int) -> dict[str, float]:
     return {**mean, "n": float(len(rows))}
 
 
+def _select(cfg: Any, run_dir: Path) -> None:
+    """Choose the exported weights by closed-loop success (train/select.py); without
+    `awda-run` say so and keep the average."""
+    from awda.eval.runtime_process import find_runtime
+    from awda.train.select import probe_scorer, select_weights
+
+    try:
+        find_runtime()
+    except FileNotFoundError as e:
+        print(f"weights: the average, not chosen by closed loop ({e})")
+        return
+    n = cfg.select_episodes
+    score = probe_scorer(run_dir, Path(cfg.data.root), n, cfg.select_seed, cfg.threads)
+    select_weights(run_dir, score, n)
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     """Resolve the config, make sure data exists, train, export."""
     from awda.train.config import load_config
@@ -98,6 +115,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                 f"{split}{note}, mean of the last {int(m['n'])} validations: soft-DTW "
                 f"{m['soft_dtw']:.3f}, interaction point within 10 cm {m['within_10cm']:.2f}"
             )
+    if cfg.ema and cfg.select_episodes > 0:
+        _select(cfg, run_dir)
     from awda.train.report import write_report
 
     print(f"report: {write_report(run_dir)}")

@@ -27,6 +27,8 @@ RUN_LENGTH_KEYS = (
     "keep_checkpoints",
     "threads",
     "bf16",  # a machine's choice (see `bf16_pays`): the same model either way
+    "select_episodes",  # after training (train/select.py)
+    "select_seed",
 )
 # Settings added after runs existed: left out of the resume key while at these defaults, so
 # a run from before them still resumes.
@@ -114,6 +116,12 @@ class Config:
     # Per-step decay of the weights' moving average, which validation, reports and export
     # use; 0: no average, the optimiser's weights are the model.
     ema: float = 0.0
+    # After training, with `ema`: the exported weights (the average or the optimiser's) are
+    # the ones with more closed-loop successes on `select_episodes` new variations of each
+    # probe training task through `awda-run` (train/select.py); 0: the average. The seed is
+    # not the reported probe's (0), so that figure stays unbiased by the choice.
+    select_episodes: int = 0
+    select_seed: int = 1
     weight_decay: float = 0.0  # the authors' AdamW with no decay
     adm: bool = True
     adm_prob: float = 1.0  # the authors' code mixes every sample; the paper keeps some clean

@@ -165,11 +165,14 @@ FIELDS = [
 
 
 def to_markdown(
-    run: Path, ckpt: Path, step: int, figures: dict[str, dict], weights: str = "auto"
+    run: Path, ckpt: Path, step: int, figures: dict[str, dict], weights: str = "raw"
 ) -> str:
     """The report as Markdown tables, one per split."""
-    which = "" if weights == "auto" else f", {weights} weights"
-    lines = [f"# Report: {run}", "", f"checkpoint `{ckpt.name}` (step {step}{which})", ""]
+    from awda.train.select import selection_line
+
+    head = f"checkpoint `{ckpt.name}` (step {step}, {weights} weights)"
+    chosen = selection_line(run, step)
+    lines = [f"# Report: {run}", "", head, ""] + ([chosen, ""] if chosen else [])
     for split, fig in figures.items():
         if not fig:
             continue
@@ -198,18 +201,20 @@ def write_report(
     weights: str = "auto",
     out: str | Path | None = None,
 ) -> Path:
-    """Evaluate the run's newest (or given) checkpoint, its averaged weights where it kept
-    them (`weights`); writes `out` (default <run>/report.md) and returns its path."""
+    """Evaluate the run's newest (or given) checkpoint, with `weights` as export takes
+    them (train/select.py); writes `out` (default <run>/report.md) and returns its path."""
     from awda.model.net import WaypointNet
     from awda.train.averaging import run_weights
     from awda.train.checkpoint import list_checkpoints
     from awda.train.config import load_config
+    from awda.train.select import resolve_weights
 
     run = Path(run)
     cfg = load_config(str(run / "config.yaml")).resolved()
     ckpt = Path(checkpoint) if checkpoint else list_checkpoints(run / "checkpoints")[-1]
     state = torch.load(ckpt, map_location="cpu", weights_only=True)
     model = WaypointNet(cfg.model)
+    weights = resolve_weights(run, state, weights)
     model.load_state_dict(run_weights(state, weights))
     model.eval()
     mean_point = training_mean_point(cfg)
