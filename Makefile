@@ -91,7 +91,9 @@ demo: setup
 	$(CARGO) build --release -p awda-run
 	$(PY) -m awda.cli demo $(if $(TASK),--task $(TASK))
 
+# awda-run first: the run chooses its exported weights by closed-loop episodes (train/select.py).
 train: setup
+	$(CARGO) build --release -p awda-run
 	$(PY) -m awda.cli train --preset cpu --make
 
 # The pick-place family: Sawyer demos (expert only) + Panda targets and TS, then the

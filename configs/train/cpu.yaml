@@ -12,11 +12,14 @@ steps: 100000
 minutes: 60
 batch_size: 30
 lr: 5.0e-4
-# The exported model is the weights' moving average: in a 72-minute 1-thread run (1340
-# steps) the raw weights scored 0.24 held out and the average 0.56; in two 780-step runs
-# the average lost 0.11 and 0.055 (it lags a model still improving fast). Kept for this
-# preset's 60-minute length (docs/BENCHMARKS.md, "averaged weights").
+# The weights' moving average: in a 72-minute 1-thread run (1340 steps) the raw weights
+# scored 0.24 held out and the average 0.56; in two 780-step runs the average lost 0.11
+# and 0.055 (it lags a model still improving fast). So neither is exported blindly: after
+# training both run 20 episodes on each of the probe's ten training tasks (seed 1, not
+# the reported probe's 0) and the one with more successes is exported (train/select.py;
+# it needs `awda-run`, which `make train` builds). docs/BENCHMARKS.md, "averaged weights".
 ema: 0.995
+select_episodes: 20
 threads: 2
 bf16: auto  # native bf16 only (AVX-512 bf16 or AMX); fp32 elsewhere
 frames_first_minutes: 10

@@ -60,3 +60,9 @@ def test_a_stale_or_broken_record_is_ignored(run: Path, tmp_path: Path, text: st
     copy.mkdir()
     (copy / SELECTION).write_text(text)
     assert chosen_weights(copy, 4) == "auto"
+
+
+def test_the_choice_is_not_part_of_the_run() -> None:
+    """Choosing after training leaves the run resumable with any choice settings."""
+    a = load_config("cpu").resume_key()
+    assert a == load_config("cpu", ["select_episodes=0", "select_seed=5"]).resume_key()
