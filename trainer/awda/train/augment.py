@@ -81,7 +81,9 @@ def apply_colour(images: torch.Tensor, matrix: np.ndarray) -> torch.Tensor:
 
 def to_float(frames: np.ndarray) -> torch.Tensor:
     """uint8 [N, H, W, 3] -> float [N, 3, H, W] in [0, 1]."""
-    return torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2).float() / 255.0
+    # contiguous and writable (a copy only if not): from_numpy warns on read-only memory
+    frames = np.require(frames, requirements=["C", "W"])
+    return torch.from_numpy(frames).permute(0, 3, 1, 2).float() / 255.0
 
 
 def to_uint8(images: torch.Tensor) -> np.ndarray:
