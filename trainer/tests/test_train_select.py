@@ -46,7 +46,8 @@ def test_the_weights_with_more_successes_are_exported(run: Path, tmp_path: Path)
     assert model_settings(tmp_path / "m.onnx")[0] == ids["raw"]
     text = write_report(run, pairs=2, out=tmp_path / "r.md").read_text()
     assert "(step 4, raw weights)" in text
-    assert "weights: raw, chosen by closed-loop successes" in text and "raw 5 of 10" in text
+    assert "weights: raw, chosen by closed-loop successes" in text
+    assert "(ema 3, raw 5 of 10 episodes each)" in text
 
 
 def test_a_tie_keeps_the_average(run: Path) -> None:

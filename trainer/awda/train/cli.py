@@ -73,7 +73,7 @@ def _select(cfg: Any, run_dir: Path) -> None:
     """Choose the exported weights by closed-loop success (train/select.py); without
     `awda-run` say so and keep the average."""
     from awda.eval.runtime_process import find_runtime
-    from awda.train.select import probe_scorer, select_weights
+    from awda.train.select import probe_scorer, probe_tasks, select_weights
 
     try:
         find_runtime()
@@ -82,7 +82,10 @@ def _select(cfg: Any, run_dir: Path) -> None:
         return
     n = cfg.select_episodes
     score = probe_scorer(run_dir, Path(cfg.data.root), n, cfg.select_seed, cfg.threads)
-    select_weights(run_dir, score, n)
+    try:
+        select_weights(run_dir, score, n * len(probe_tasks()))
+    except (OSError, ValueError, RuntimeError) as e:  # the run itself is safe in its checkpoints
+        print(f"weights: the average, the closed-loop choice failed ({e})")
 
 
 def cmd_train(args: argparse.Namespace) -> int:

@@ -26,6 +26,13 @@ PROBE = "train-probe"
 Scorer = Callable[[dict[str, Path]], dict[str, int]]
 
 
+def probe_tasks() -> list[str]:
+    """The tasks the choice is made on: the family's probe set of training tasks."""
+    from awda.eval.episodes import resolve_tasks
+
+    return resolve_tasks(PROBE)
+
+
 def chosen_weights(run_dir: Path, step: int) -> str:
     """The weights `select` chose for this run's checkpoint at `step`, else "auto"."""
     path = Path(run_dir) / SELECTION
@@ -57,14 +64,15 @@ def selection_line(run_dir: Path, step: int) -> str:
     counts = ", ".join(f"{w} {n}" for w, n in sel["successes"].items())
     return (
         f"weights: {sel['weights']}, chosen by closed-loop successes on new variations "
-        f"of the probe's training tasks ({counts} of {sel.get('episodes', '?')} each)"
+        f"of the probe's training tasks ({counts} of {sel.get('episodes', '?')} episodes each)"
     )
 
 
 def select_weights(
     run_dir: Path, score: Scorer, episodes: int, log: Callable[[str], None] = print
 ) -> dict:
-    """Export both candidates of the newest checkpoint, score them, record the winner."""
+    """Export both candidates of the newest checkpoint, score them (`episodes` each, the
+    same ones), record the winner."""
     from awda.export.run import export_run
     from awda.train.checkpoint import list_checkpoints, load_checkpoint
 
@@ -82,7 +90,7 @@ def select_weights(
         if not out.is_file():
             export_run(run_dir, out, checkpoint=ckpts[-1], weights=which)
         models[which] = out
-    log(f"choosing the weights: {episodes} probe episodes for each of {', '.join(CANDIDATES)}")
+    log(f"choosing the weights: {episodes} episodes for each of {', '.join(CANDIDATES)}")
     successes = score(models)
     best = max(CANDIDATES, key=lambda w: (successes[w], -CANDIDATES.index(w)))
     sel = {"step": step, "weights": best, "successes": successes, "episodes": episodes}
@@ -92,16 +100,16 @@ def select_weights(
 
 
 def probe_scorer(run_dir: Path, data_root: Path, episodes: int, seed: int, workers: int) -> Scorer:
-    """Closed-loop successes on the probe's training tasks through `awda-run`."""
+    """Closed-loop successes on the probe's training tasks through `awda-run`, `episodes`
+    per task."""
 
     def score(models: dict[str, Path]) -> dict[str, int]:
         from awda.eval import results
         from awda.eval.cli import default_profile
-        from awda.eval.episodes import resolve_tasks
         from awda.eval.evaluate import evaluate, model_settings
         from awda.eval.runtime_process import DEFAULT_PROFILE, find_runtime
 
-        tasks = resolve_tasks(PROBE)
+        tasks = probe_tasks()
         out = Path(run_dir) / "select" / "probe"
         evaluate(
             models=list(models.values()),
