@@ -33,15 +33,20 @@ def probe_tasks() -> list[str]:
     return resolve_tasks(PROBE)
 
 
+def _record(run_dir: Path, step: int) -> dict | None:
+    """The run's choice for its checkpoint at `step`; None if absent, stale or broken."""
+    try:
+        sel = json.loads((Path(run_dir) / SELECTION).read_text())
+    except (OSError, ValueError):
+        return None
+    ok = isinstance(sel, dict) and sel.get("step") == step and sel.get("weights") in CANDIDATES
+    return sel if ok else None
+
+
 def chosen_weights(run_dir: Path, step: int) -> str:
     """The weights `select` chose for this run's checkpoint at `step`, else "auto"."""
-    path = Path(run_dir) / SELECTION
-    try:
-        sel = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return "auto"
-    ok = isinstance(sel, dict) and sel.get("step") == step and sel.get("weights") in CANDIDATES
-    return sel["weights"] if ok else "auto"
+    sel = _record(run_dir, step)
+    return sel["weights"] if sel else "auto"
 
 
 def resolve_weights(run_dir: Path, state: dict, which: str = "auto") -> str:
@@ -55,11 +60,8 @@ def resolve_weights(run_dir: Path, state: dict, which: str = "auto") -> str:
 
 def selection_line(run_dir: Path, step: int) -> str:
     """One sentence on how this checkpoint's weights were chosen ("" if they were not)."""
-    try:
-        sel = json.loads((Path(run_dir) / SELECTION).read_text())
-    except (OSError, ValueError):
-        return ""
-    if not isinstance(sel, dict) or sel.get("step") != step or "successes" not in sel:
+    sel = _record(run_dir, step)
+    if not sel or "successes" not in sel:
         return ""
     counts = ", ".join(f"{w} {n}" for w, n in sel["successes"].items())
     return (
