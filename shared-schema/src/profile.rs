@@ -89,6 +89,20 @@ pub struct GraspGains {
     /// counts as slipped (default 3: one noisy reading does not drop a held object).
     #[serde(default = "default_slip_steps")]
     pub slip_steps: u16,
+    /// Largest action component while lifting after the close, in action units; 0 (the
+    /// default, for profiles older than the field): the action's own `max_component`.
+    /// A lift at full speed pulls a handle out of a half-closed hand (handle-pull-side).
+    #[serde(default)]
+    pub lift_speed: f32,
+    /// A descent that goes no lower (by 1 mm) for this many consecutive steps is
+    /// blocked, and the hand closes where it is; 0 (the default, for profiles older than
+    /// the field): the descent runs until its target or the grasp's step limit.
+    #[serde(default)]
+    pub stall_steps: u16,
+    /// Largest action component of a carry, in action units; 0 (the default): the
+    /// action's own `max_component`.
+    #[serde(default)]
+    pub carry_speed: f32,
 }
 
 /// Limits of grasp localisation from depth.

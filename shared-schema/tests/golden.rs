@@ -200,6 +200,9 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
                 "grasp_window",
                 "retries",
                 "slip_steps",
+                "lift_speed",
+                "stall_steps",
+                "carry_speed",
             ]
             .iter()
             .any(|k| l.starts_with(k))
@@ -211,8 +214,14 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
     assert_eq!(p.depth.support_band, 0.01);
     assert_eq!(p.depth.max_component_fraction, 1.0);
     assert_eq!(
-        (p.grasp.retries, p.grasp.slip_steps),
-        (0, 3),
+        (
+            p.grasp.retries,
+            p.grasp.slip_steps,
+            p.grasp.lift_speed,
+            p.grasp.stall_steps,
+            p.grasp.carry_speed
+        ),
+        (0, 3, 0.0, 0, 0.0),
         "no retries: as before"
     );
     assert_eq!(

@@ -57,3 +57,27 @@ def test_loop_results_resume_summary_pictures(tmp_path, fake_runtime, monkeypatc
     index = (out / "pictures" / "index.md").read_text()
     assert "[png]" in index and "[gif]" in index and (out / rows[1]["video"]).exists()
     assert "video" not in rows[0]
+
+
+def test_bad_profile_with_workers_is_an_error_not_a_hang(tmp_path, fake_runtime):
+    """A worker pool replaces a worker whose set-up raises, forever: the profile the
+    workers would reject must be rejected before the pool starts."""
+    import pytest
+
+    from awda.eval.episodes import EpisodeSpec
+    from awda.eval.runner import RunSettings, run_episodes
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text(Path(DEFAULT_PROFILE).read_text().replace("[grasp]", "[grasp]\nnope = 1"))
+    s = RunSettings(
+        runtime=fake_runtime,
+        profile=str(bad),
+        model=None,
+        model_id="oracle",
+        mode="oracle",
+        image_size=64,
+        out=str(tmp_path / "out"),
+    )
+    spec = EpisodeSpec("button-press-v3", 0, 0, None, None)
+    with pytest.raises(ValueError, match="not a valid robot profile"):
+        run_episodes([spec], s, workers=2, on_row=lambda _r: None)

@@ -19,7 +19,12 @@ pub enum GraspPhase {
         centred: u16,
     },
     /// Going down to the grasp height, gripper open.
-    Descend,
+    Descend {
+        /// Lowest hand height of the descent so far.
+        lowest: f32,
+        /// Consecutive steps that went no lower than `lowest` by `STALL_PROGRESS`.
+        stalled: u16,
+    },
     /// Closing in place.
     Close {
         /// Steps spent closing.
@@ -28,6 +33,9 @@ pub enum GraspPhase {
     /// Lifting with the gripper closed.
     Lift,
 }
+
+/// Descent progress (metres per step) under which a descent step counts as stalled.
+pub const STALL_PROGRESS: f32 = 0.001;
 
 /// What one grasp step produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -140,11 +148,26 @@ impl Grasp {
                 self.phase = GraspPhase::Hover { centred };
                 return self.act(tcp, false, true, cfg);
             }
-            self.phase = GraspPhase::Descend;
+            self.phase = GraspPhase::Descend {
+                lowest: tcp[2],
+                stalled: 0,
+            };
             self.target = clamp_point([xy[0], xy[1], descent_z], &cfg.workspace).0;
         }
-        if self.phase == GraspPhase::Descend {
-            if norm(sub(self.target, tcp)) > cfg.motion.tolerance {
+        if let GraspPhase::Descend { lowest, stalled } = self.phase {
+            // blocked on the way down (the fingers on a floor, a bin or the object):
+            // close where the hand is instead of pushing until the step limit
+            let stalled = if tcp[2] < lowest - STALL_PROGRESS {
+                0
+            } else {
+                stalled + 1
+            };
+            let blocked = g.stall_steps > 0 && stalled >= g.stall_steps;
+            if norm(sub(self.target, tcp)) > cfg.motion.tolerance && !blocked {
+                self.phase = GraspPhase::Descend {
+                    lowest: lowest.min(tcp[2]),
+                    stalled,
+                };
                 return self.act(tcp, false, false, cfg);
             }
             self.phase = GraspPhase::Close { steps: 0 };
@@ -164,7 +187,15 @@ impl Grasp {
             self.target = clamp_point(lift, &cfg.workspace).0;
         }
         if norm(sub(self.target, tcp)) > cfg.motion.tolerance {
-            return self.act(tcp, true, false, cfg);
+            let mut scale = cfg.scale;
+            if g.lift_speed > 0.0 {
+                scale.max_component = scale.max_component.min(g.lift_speed);
+            }
+            return GraspStep::Act {
+                delta: move_delta(tcp, self.target, cfg.motion.gain, &scale),
+                close: true,
+                want_depth: false,
+            };
         }
         GraspStep::Done { held: self.held }
     }

@@ -54,6 +54,16 @@ impl Limits {
         }
     }
 
+    /// The action scaling of a straight-line move with `hand`: a carry runs at most at
+    /// the profile's `grasp.carry_speed` (0: the action's own limit).
+    pub fn move_scale(&self, hand: Hand) -> ActionScale {
+        let mut scale = self.action;
+        if hand == Hand::Holding && self.grasp.carry_speed > 0.0 {
+            scale.max_component = scale.max_component.min(self.grasp.carry_speed);
+        }
+        scale
+    }
+
     /// The gripper command for closed (true) or open.
     pub fn gripper_command(&self, close: bool) -> f32 {
         if close {
@@ -195,7 +205,7 @@ impl Active {
             want_depth,
         };
         match self {
-            Active::Move { mv, hand } => match mv.step(tcp, &lim.motion, &lim.action) {
+            Active::Move { mv, hand } => match mv.step(tcp, &lim.motion, &lim.move_scale(*hand)) {
                 MoveStep::Delta(d) => act(d, hand.closed(), false),
                 MoveStep::Reached => Outcome::Done { held: None },
                 MoveStep::TimedOut => Outcome::Aborted,

@@ -2,7 +2,7 @@
 
 mod common;
 
-use awda_core::grasp::{Grasp, GraspPhase, GraspStep};
+use awda_core::grasp::{Grasp, GraspConfig, GraspPhase, GraspStep};
 use awda_core::motion::{move_delta, MoveStep, MoveTo};
 use awda_core::release::{ReleaseStep, ReleaseThenMove};
 use awda_core::{LocaliseError, ObjectFix};
@@ -82,8 +82,18 @@ fn run_grasp(
     guess: [f32; 3],
     hand: [f32; 3],
 ) -> (Grasp, Vec<GraspStep>, [f32; 3]) {
+    run_grasp_on(object, guess, hand, f32::MIN, &limits().grasp_config())
+}
+
+/// `run_grasp` with a floor the hand cannot go below and a given configuration.
+fn run_grasp_on(
+    object: Option<[f32; 3]>,
+    guess: [f32; 3],
+    hand: [f32; 3],
+    floor: f32,
+    cfg: &GraspConfig,
+) -> (Grasp, Vec<GraspStep>, [f32; 3]) {
     let l = limits();
-    let cfg = l.grasp_config();
     let mut g = Grasp::new(guess);
     let mut tcp = hand;
     let mut steps = Vec::new();
@@ -106,13 +116,14 @@ fn run_grasp(
         } else {
             1.0
         };
-        let s = g.step(tcp, gripper, f, &cfg);
+        let s = g.step(tcp, gripper, f, cfg);
         steps.push(s);
         match s {
             GraspStep::Act { delta, .. } => {
                 for i in 0..3 {
                     tcp[i] += delta[i] * l.action.metres_per_unit;
                 }
+                tcp[2] = tcp[2].max(floor);
             }
             _ => break,
         }
@@ -208,6 +219,50 @@ fn grasp_without_an_object_descends_blind_to_the_guess() {
 }
 
 #[test]
+fn blocked_descent_closes_where_the_hand_stopped() {
+    let l = limits();
+    let object = [0.03, 0.72, 0.08];
+    // a bin floor 2.5 cm above the descent target (beyond the move tolerance): without
+    // the stall rule the descent pushes on it until the grasp's step limit
+    let floor = object[2] + l.grasp.descend_offset + 0.025;
+    let mut cfg = l.grasp_config();
+    cfg.grasp.stall_steps = 0;
+    let (_, steps, _) = run_grasp_on(Some(object), object, [0.0, 0.7, 0.17], floor, &cfg);
+    assert_eq!(*steps.last().unwrap(), GraspStep::Aborted);
+    cfg.grasp.stall_steps = 5;
+    let (g, steps, tcp) = run_grasp_on(Some(object), object, [0.0, 0.7, 0.17], floor, &cfg);
+    assert_eq!(*steps.last().unwrap(), GraspStep::Done { held: true });
+    assert!(g.steps < l.grasp.max_steps, "{} steps", g.steps);
+    // closed on the floor, then lifted from there
+    assert!(tcp[2] > floor + l.grasp.lift_height - 2.0 * l.motion.tolerance);
+}
+
+#[test]
+fn lift_runs_at_the_profile_lift_speed() {
+    let l = limits();
+    let object = [0.03, 0.72, 0.04];
+    let mut cfg = l.grasp_config();
+    cfg.grasp.lift_speed = 0.2;
+    let (g, steps, _) = run_grasp_on(Some(object), object, [0.0, 0.7, 0.17], f32::MIN, &cfg);
+    assert_eq!(*steps.last().unwrap(), GraspStep::Done { held: true });
+    let lifting: Vec<_> = steps
+        .iter()
+        .filter_map(|s| match s {
+            GraspStep::Act {
+                close: true, delta, ..
+            } if *delta != [0.0; 3] => Some(*delta),
+            _ => None,
+        })
+        .collect();
+    // 15 cm at 2 mm per step
+    assert!(lifting.len() as f32 >= l.grasp.lift_height / 0.002 - 10.0);
+    assert!(lifting
+        .iter()
+        .all(|d| d.iter().all(|x| x.abs() <= 0.2 + 1e-6)));
+    assert!(g.held);
+}
+
+#[test]
 fn grasp_aborts_after_its_step_limit() {
     let l = limits();
     let cfg = l.grasp_config();
@@ -300,4 +355,22 @@ fn release_on_the_move_opens_while_moving() {
         moving.delta[0] > 0.5 && moving.gripper == open,
         "{moving:?}"
     );
+}
+
+#[test]
+fn carry_runs_at_the_profile_carry_speed_and_free_moves_do_not() {
+    use awda_core::primitive::{Active, Outcome};
+    use awda_core::Transition;
+    let mut l = limits();
+    l.grasp.carry_speed = 0.3;
+    let largest = |t: Transition| {
+        let mut a = Active::start(t, [0.3, 0.7, 0.2]);
+        match a.step([0.0, 0.7, 0.2], 0.5, None, &l) {
+            Outcome::Act { action, .. } => action.delta.iter().fold(0.0f32, |m, x| m.max(x.abs())),
+            other => panic!("{other:?}"),
+        }
+    };
+    assert!((largest(Transition::Carry) - 0.3).abs() < 1e-6);
+    assert!((largest(Transition::Move) - l.action.max_component).abs() < 1e-6);
+    assert!((largest(Transition::MoveClosed) - l.action.max_component).abs() < 1e-6);
 }

@@ -51,6 +51,9 @@ fn limits() -> Limits {
             max_steps: 200,
             retries: 2,
             slip_steps: 3,
+            lift_speed: 0.3,
+            stall_steps: 5,
+            carry_speed: 0.0,
         },
         depth: DepthLimits {
             max_range: 1.0,

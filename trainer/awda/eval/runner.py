@@ -263,6 +263,11 @@ def run_episodes(
         return
     import multiprocessing as mp
 
+    from awda.link.profile import read_profile
+
+    # A worker whose initializer raises is replaced by the pool forever (a hang, not an
+    # error): what a worker would reject is checked here first.
+    read_profile(s.profile)
     ctx = mp.get_context("spawn")
     with ctx.Pool(workers, initializer=_init_worker, initargs=(s,), maxtasksperchild=None) as pool:
         for row in pool.imap_unordered(_run_in_worker, specs, chunksize=1):

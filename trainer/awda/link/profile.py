@@ -72,6 +72,9 @@ class GraspGains:
     max_steps: Annotated[int, U16]
     retries: Annotated[int, U16] = 0  # `#[serde(default)]` in Rust
     slip_steps: Annotated[int, U16] = 3
+    lift_speed: Annotated[float, F32] = 0.0
+    stall_steps: Annotated[int, U16] = 0
+    carry_speed: Annotated[float, F32] = 0.0
 
 
 @dataclass(frozen=True)
