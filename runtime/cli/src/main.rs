@@ -123,7 +123,9 @@ fn serve(a: &ServeArgs) -> Result<ExitCode, String> {
             let addrs = awda_run::tcp::loopback_addrs(addr)?;
             let listener =
                 std::net::TcpListener::bind(&addrs[..]).map_err(|e| format!("{addr}: {e}"))?;
-            info!("listening on {addr}");
+            // the bound address, so `tcp:127.0.0.1:0` (any free port) tells which
+            let bound = listener.local_addr().map_err(|e| format!("{addr}: {e}"))?;
+            info!("listening on {bound}");
             awda_run::tcp::serve(
                 &listener,
                 &mut session,

@@ -9,7 +9,6 @@ use awda_schema::{
 };
 use common::*;
 use std::io::Write;
-use std::process::{Command as Process, Stdio};
 
 #[test]
 fn oracle_episode_records_and_replays_bit_for_bit() {
@@ -215,25 +214,8 @@ fn a_wrong_robot_is_refused_and_closed() {
 
 #[test]
 fn tcp_link_on_loopback() {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let link = format!("tcp:127.0.0.1:{port}");
-    let mut child = Process::new(bin())
-        .arg("--profile")
-        .arg(profile_path())
-        .args(["--link", &link])
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let stream = (0..100)
-        .find_map(|_| {
-            std::thread::sleep(std::time::Duration::from_millis(50));
-            std::net::TcpStream::connect(("127.0.0.1", port)).ok()
-        })
-        .expect("runtime listens");
+    let (child, port) = spawn_tcp(&profile_path(), &[]);
+    let stream = std::net::TcpStream::connect(("127.0.0.1", port)).expect("runtime listens");
     let mut robot = Robot::new(stream.try_clone().unwrap(), stream);
     let ack = robot.hello();
     assert_eq!(ack.protocol, PROTOCOL_VERSION);
@@ -241,6 +223,5 @@ fn tcp_link_on_loopback() {
     robot.send(&Message::SetPlan(grasp_plan()));
     robot.recv(|m| assert!(matches!(m, Message::Plan(_)), "{m:?}"));
     assert_eq!(end(&mut robot).episode, 5);
-    child.kill().unwrap();
-    child.wait().unwrap();
+    drop(child);
 }

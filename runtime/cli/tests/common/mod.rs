@@ -282,32 +282,35 @@ pub fn spawn_tcp(profile: &Path, extra: &[&str]) -> (Reaped, u16) {
 }
 
 /// [`spawn_tcp`] with the runtime's stderr written to `log`.
+///
+/// The runtime binds port 0 and logs the port it got: a port picked here and handed
+/// over can be taken meanwhile by a test running beside (seen as a reset connect).
 pub fn spawn_tcp_logged(profile: &Path, extra: &[&str], log: Option<&Path>) -> (Reaped, u16) {
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    static SPAWNED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = SPAWNED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let own = std::env::temp_dir().join(format!("awda-tcp-{}-{n}.log", std::process::id()));
+    let log = log.map_or(own, Path::to_path_buf);
     let child = Process::new(bin())
         .arg("--profile")
         .arg(profile)
-        .args(["--link", &format!("tcp:127.0.0.1:{port}")])
+        .args(["--link", "tcp:127.0.0.1:0"])
         .args(extra)
-        .stderr(match log {
-            Some(f) => Stdio::from(std::fs::File::create(f).unwrap()),
-            None => Stdio::null(),
-        })
+        .stderr(Stdio::from(std::fs::File::create(&log).unwrap()))
         .spawn()
         .unwrap();
     let child = Reaped(child);
-    // wait until it listens (a probe connection is served and dropped at once)
-    for _ in 0..200 {
-        if std::net::TcpStream::connect(("127.0.0.1", port)).is_ok() {
+    for _ in 0..400 {
+        let text = std::fs::read_to_string(&log).unwrap_or_default();
+        let port = text
+            .lines()
+            .find_map(|l| l.split("listening on 127.0.0.1:").nth(1))
+            .and_then(|p| p.trim().parse().ok());
+        if let Some(port) = port {
             return (child, port);
         }
         std::thread::sleep(Duration::from_millis(25));
     }
-    panic!("awda-run does not listen on {port}");
+    panic!("awda-run does not listen (log {})", log.display());
 }
 
 /// A robot connected to the runtime on `port`.
