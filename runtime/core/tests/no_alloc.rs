@@ -152,4 +152,54 @@ fn control_steps_allocate_nothing() {
     assert_eq!(c.status, Status::PlanComplete);
     assert!(c.action.delta[2] < 0.0, "settling towards the waypoint");
     assert_eq!(n, 0, "closed-hand moves and settling allocated");
+
+    blocked_descent_slow_lift_and_carry();
+}
+
+/// Part of the one test above: a grasp whose descent stalls on a floor, its capped lift,
+/// then a capped carry step.
+fn blocked_descent_slow_lift_and_carry() {
+    use awda_core::grasp::{Grasp, GraspStep};
+    use awda_core::primitive::{Active, Outcome};
+    use awda_core::{LocaliseError, ObjectFix, Transition};
+    let lim = awda_core::Limits::from_profile(&profile());
+    let cfg = lim.grasp_config();
+    let object = [0.03, 0.72, 0.08];
+    // the hand goes where it is sent, down to a floor above the descent target
+    let floor = object[2] + lim.grasp.descend_offset + 0.025;
+    let mut g = Grasp::new(object);
+    let mut tcp = [0.0, 0.7, 0.17];
+    let mut carry = Active::start(Transition::Carry, [0.3, 0.7, 0.2]);
+    let mut end = None;
+    let mut carried = None;
+    let n = allocations_during(|| {
+        for _ in 0..400 {
+            let fix: Option<Result<ObjectFix, LocaliseError>> =
+                g.wants_depth().then_some(Ok(ObjectFix {
+                    position: object,
+                    pixels: 100,
+                    components: 1,
+                }));
+            match g.step(tcp, 0.4, fix, &cfg) {
+                GraspStep::Act { delta, .. } => {
+                    for i in 0..3 {
+                        tcp[i] += delta[i] * lim.action.metres_per_unit;
+                    }
+                    tcp[2] = tcp[2].max(floor);
+                }
+                other => {
+                    end = Some(other);
+                    break;
+                }
+            }
+        }
+        carried = Some(carry.step(tcp, 0.4, None, &lim));
+    });
+    assert_eq!(
+        end,
+        Some(GraspStep::Done { held: true }),
+        "closed on the floor and lifted"
+    );
+    assert!(matches!(carried, Some(Outcome::Act { .. })), "{carried:?}");
+    assert_eq!(n, 0, "grasp (stall, lift) and carry steps allocated");
 }
