@@ -5,7 +5,7 @@
 //! only consumes its result, so it can be tested with scripted fixes.
 
 use crate::localise::{LocaliseError, ObjectFix};
-use crate::motion::{move_delta, norm, sub};
+use crate::motion::{capped, move_delta, norm, sub};
 use crate::safety::clamp_point;
 use awda_schema::profile::{ActionScale, GraspGains, GripperProfile, MoveGains, Workspace};
 use awda_schema::Vec3;
@@ -187,10 +187,7 @@ impl Grasp {
             self.target = clamp_point(lift, &cfg.workspace).0;
         }
         if norm(sub(self.target, tcp)) > cfg.motion.tolerance {
-            let mut scale = cfg.scale;
-            if g.lift_speed > 0.0 {
-                scale.max_component = scale.max_component.min(g.lift_speed);
-            }
+            let scale = capped(cfg.scale, g.lift_speed);
             return GraspStep::Act {
                 delta: move_delta(tcp, self.target, cfg.motion.gain, &scale),
                 close: true,

@@ -32,6 +32,16 @@ pub fn move_delta(tcp: Vec3, target: Vec3, gain: f32, scale: &ActionScale) -> Ve
     a
 }
 
+/// `scale` with its largest component lowered to `speed` (action units); 0 or a speed
+/// above the limit leaves it as it is. The profile's lift and carry speeds use it.
+pub fn capped(scale: ActionScale, speed: f32) -> ActionScale {
+    let mut out = scale;
+    if speed > 0.0 {
+        out.max_component = out.max_component.min(speed);
+    }
+    out
+}
+
 /// What one step of a move produced.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MoveStep {

@@ -2,7 +2,7 @@
 
 use crate::grasp::{Grasp, GraspConfig, GraspStep};
 use crate::localise::{LocaliseError, ObjectFix};
-use crate::motion::{MoveStep, MoveTo};
+use crate::motion::{capped, MoveStep, MoveTo};
 use crate::release::{ReleaseStep, ReleaseThenMove};
 use crate::table::Transition;
 use awda_schema::profile::{
@@ -57,11 +57,10 @@ impl Limits {
     /// The action scaling of a straight-line move with `hand`: a carry runs at most at
     /// the profile's `grasp.carry_speed` (0: the action's own limit).
     pub fn move_scale(&self, hand: Hand) -> ActionScale {
-        let mut scale = self.action;
-        if hand == Hand::Holding && self.grasp.carry_speed > 0.0 {
-            scale.max_component = scale.max_component.min(self.grasp.carry_speed);
+        match hand {
+            Hand::Holding => capped(self.action, self.grasp.carry_speed),
+            Hand::Open | Hand::Closed => self.action,
         }
-        scale
     }
 
     /// The gripper command for closed (true) or open.
