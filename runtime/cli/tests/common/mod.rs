@@ -288,8 +288,10 @@ pub fn spawn_tcp(profile: &Path, extra: &[&str]) -> (Reaped, u16) {
 pub fn spawn_tcp_logged(profile: &Path, extra: &[&str], log: Option<&Path>) -> (Reaped, u16) {
     static SPAWNED: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let n = SPAWNED.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let own = std::env::temp_dir().join(format!("awda-tcp-{}-{n}.log", std::process::id()));
-    let log = log.map_or(own, Path::to_path_buf);
+    let log = log.map_or_else(
+        || scratch(&format!("tcp-{n}")).join("awda-run.log"),
+        Path::to_path_buf,
+    );
     let child = Process::new(bin())
         .arg("--profile")
         .arg(profile)
