@@ -44,6 +44,9 @@ data:
   root: data/metaworld
   generate_preset: hour
   num_workers: 1
+  # the whole `hour` set decoded is ~4.2 GB: held in the loader, a batch costs 0.27 s
+  # instead of 0.64 s of the other core (docs/BENCHMARKS.md, "Training throughput")
+  cache_mb: 5000
   val_samples: 60
 loss:
   grip_weight: 1.0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from awda.model.attention import NonLocalBlock, frame_causal_mask
+from awda.model.attention import NonLocalBlock, attend, einsum_attention, frame_causal_mask
 from awda.model.config import ModelConfig
 from awda.model.net import WaypointNet, count_parameters, select_head
 from awda.model.trunks import ResNet18Trunk
@@ -42,6 +42,25 @@ def test_frame_causal_mask_blocks_later_frames() -> None:
     a, b = block(x, mask), block(y, mask)
     torch.testing.assert_close(a[:, :8], b[:, :8])
     assert not torch.allclose(a[:, 8:], b[:, 8:])
+
+
+def test_fused_attention_matches_the_exported_einsums() -> None:
+    # training runs the fused kernel, the ONNX graph the einsums: same values and gradients
+    torch.manual_seed(0)
+    q, k, v = (
+        torch.randn(2, 4, 3 * 5, 8, dtype=torch.float64, requires_grad=True) for _ in range(3)
+    )
+    mask = frame_causal_mask(3, 5).double()
+    grads = []
+    for fn in (attend, einsum_attention):
+        y = fn(q, k, v, mask, 0.3)
+        grads.append((y, *torch.autograd.grad((y * y).sum(), (q, k, v))))
+    for a, b in zip(*grads, strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-9, atol=1e-9)
+    # the mask is applied: the first frame's tokens see nothing of the later values
+    v2 = v.detach().clone()
+    v2[:, :, 5:] += 1.0
+    torch.testing.assert_close(attend(q, k, v2, mask, 0.3)[:, :, :5], grads[0][0][:, :, :5])
 
 
 def test_sets_cover_fifteen_waypoints() -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -26,6 +27,29 @@ def frame_causal_mask(frames: int, tokens_per_frame: int) -> torch.Tensor:
     allowed = f.view(1, -1) <= f.view(-1, 1)
     # A large finite value rather than -inf: no inf constants in the exported graph.
     return torch.where(allowed, 0.0, -1e9)
+
+
+def attend(
+    q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor, scale: float
+) -> torch.Tensor:
+    """softmax(q k^T * scale + mask) v over [B, heads, N, d].
+
+    One function, two graphs of the same numbers (they agree to ~1e-6): torch's fused
+    kernel in training, where forward + backward is ~3.5x faster on 2 CPU cores
+    (docs/BENCHMARKS.md, "Training throughput"), and explicit einsums in the exported ONNX.
+    """
+    if torch.onnx.is_in_onnx_export():
+        return einsum_attention(q, k, v, mask, scale)
+    return F.scaled_dot_product_attention(q, k, v, attn_mask=mask, scale=scale)
+
+
+def einsum_attention(
+    q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, mask: torch.Tensor, scale: float
+) -> torch.Tensor:
+    """`attend` as two einsums: the softmax output stays untransposed, which tract runs
+    ~20x faster than the exporter's decomposition of the fused op."""
+    att = torch.softmax(torch.einsum("bhqd,bhkd->bhqk", q, k) * scale + mask, dim=-1)
+    return torch.einsum("bhqk,bhkd->bhqd", att, v)
 
 
 class NonLocalBlock(nn.Module):
@@ -56,9 +80,7 @@ class NonLocalBlock(nn.Module):
             return t.view(b, n, self.heads, -1).transpose(1, 2)  # [B, heads, N, d]
 
         q, k, v = split(self.q(x)), split(self.k(x)), split(self.v(x))
-        att = torch.softmax(torch.einsum("bhqd,bhkd->bhqk", q, k) * self.scale + mask, dim=-1)
-        # einsum keeps the softmax output untransposed: tract runs that ~20x faster.
-        y = torch.einsum("bhqk,bhkd->bhqd", att, v).transpose(1, 2).reshape(b, n, -1)
+        y = attend(q, k, v, mask, self.scale).transpose(1, 2).reshape(b, n, -1)
         y = torch.relu(self.out(y)).transpose(1, 2)  # [B, C, N]
         y = self.norm(self.drop(y) + x.transpose(1, 2))
         return y.transpose(1, 2)
