@@ -2,6 +2,8 @@
 
 Usage: .venv/bin/python bench/train_throughput.py --preset cpu [--data data/metaworld-small]
        [--batch 30] [--steps 3] [--threads 2] [--set key=value ...] [--profile]
+       [--init RUN/checkpoints/step_N.pt] [--malloc keep|glibc] [--denormals flush|keep]
+       [--cold]
 Data loading is timed on its own (one batch built in the main process, as one loader worker
 does it), then forward + backward + AdamW step on prepared batches, so the two costs are
 separated even though a run overlaps them with `data.num_workers` >= 1.
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+import resource
 import time
 
 import torch
@@ -31,8 +34,36 @@ def main() -> None:
     p.add_argument(
         "--profile", action="store_true", help="torch.profiler's top operators"
     )
+    p.add_argument(
+        "--malloc",
+        choices=("glibc", "keep"),
+        default="keep",
+        help="keep: freed memory stays in the process, as `awda train` sets it "
+        "(awda.train.memory); glibc: the C library's defaults",
+    )
+    p.add_argument(
+        "--init",
+        default=None,
+        help="a run's checkpoint: time its weights and optimiser state, not a fresh net",
+    )
+    p.add_argument(
+        "--denormals",
+        choices=("flush", "keep"),
+        default="flush",
+        help="flush: subnormal floats count as zero, as `awda train` sets it",
+    )
+    p.add_argument(
+        "--cold",
+        action="store_true",
+        help="no cache warming: quicker, and the data figure includes decoding",
+    )
     a = p.parse_args()
+    torch.set_flush_denormal(a.denormals == "flush")
     torch.set_num_threads(a.threads)
+    if a.malloc == "keep":
+        from awda.train.memory import keep_freed_memory
+
+        keep_freed_memory()
 
     from awda.data.storage import TrajectoryStore
     from awda.model.net import WaypointNet, count_parameters
@@ -52,10 +83,11 @@ def main() -> None:
     def batch(step: int) -> dict:
         return collate([data[step * b + i] for i in range(b)])
 
-    for e in data.synth + [e for es in data.tasks.values() for e in es]:
-        data.cache.get(
-            e
-        )  # decoded once: in a run the loader's cache is warm after a while
+    # decoded once: in a run the loader's cache is warm after a while (--cold: not)
+    for e in (
+        [] if a.cold else data.synth + [e for es in data.tasks.values() for e in es]
+    ):
+        data.cache.get(e)
     torch.set_num_threads(1)  # as in a loader worker (awda.train.loop._one_thread)
     t0 = time.perf_counter()
     batches = [batch(s) for s in range(a.steps + 1)]
@@ -64,6 +96,12 @@ def main() -> None:
 
     model = WaypointNet(cfg.model)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr)
+    if a.init:
+        from awda.train.checkpoint import load_checkpoint
+
+        state = load_checkpoint(a.init)
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optim"])
 
     def step(x: dict) -> None:  # the training loop's own step (awda.train.loop)
         demo, obs = asymmetric_demo_mixup(
@@ -75,10 +113,13 @@ def main() -> None:
         opt.step()
 
     step(batches[0])  # warm-up
-    t0 = time.perf_counter()
+    t0, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
     for x in batches[1:]:
         step(x)
     compute_s = (time.perf_counter() - t0) / a.steps
+    r1 = resource.getrusage(resource.RUSAGE_SELF)
+    user, kernel = r1.ru_utime - r0.ru_utime, r1.ru_stime - r0.ru_stime
+    faults = (r1.ru_minflt - r0.ru_minflt) / a.steps
     m = cfg.model
     if a.profile:
         from torch.profiler import ProfilerActivity, profile
@@ -96,6 +137,11 @@ def main() -> None:
         f"data loading  {data_s:7.2f} s/batch ({b / data_s:6.1f} samples/s, one process)"
     )
     print(f"fwd+bwd+step  {compute_s:7.2f} s/step  ({b / compute_s:6.1f} samples/s)")
+    print(
+        f"  CPU time in the kernel {kernel / max(user + kernel, 1e-9):.0%}, "
+        f"{faults:,.0f} page faults per step (malloc: {a.malloc}, "
+        f"denormals: {a.denormals}, weights: {a.init or 'fresh'})"
+    )
     seq = data_s + compute_s
     print(f"sequential    {seq:7.2f} s/step  ({b / seq:6.1f} samples/s)")
     print(

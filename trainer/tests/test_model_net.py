@@ -44,6 +44,26 @@ def test_frame_causal_mask_blocks_later_frames() -> None:
     assert not torch.allclose(a[:, 8:], b[:, 8:])
 
 
+def test_last_tokens_only_is_exact_outside_training() -> None:
+    # the network's last layer computes only o1's tokens in eval mode (export, inference)
+    torch.manual_seed(0)
+    block = NonLocalBlock(8, 16, 4, 0.2, "channels")
+    block.norm.running_mean.uniform_(-1, 1)
+    block.norm.running_var.uniform_(0.5, 2)
+    block.eval()
+    mask, x = frame_causal_mask(3, 4), torch.randn(2, 12, 8)
+    for last in (4, 8):
+        torch.testing.assert_close(block(x, mask, last), block(x, mask)[:, -last:])
+    net = WaypointNet(
+        ModelConfig(image_size=32, frames=3, attributes=2, readout="demo_path")
+    ).eval()
+    demo, obs = torch.rand(2, 3, 32, 32, 3), torch.rand(2, 32, 32, 3)
+    with torch.no_grad():
+        fast = net(demo, obs)
+        net.attn[-1].forward = lambda t, m, last=None, b=net.attn[-1]: type(b).forward(b, t, m)
+        torch.testing.assert_close(fast, net(demo, obs))
+
+
 def test_fused_attention_matches_the_exported_einsums() -> None:
     # training runs the fused kernel, the ONNX graph the einsums: same values and gradients
     torch.manual_seed(0)

@@ -72,15 +72,18 @@ class NonLocalBlock(nn.Module):
         self.norm = nn.BatchNorm1d(channels)
         self.scale = 1.0 / math.sqrt(channels if scale == "channels" else dim // heads)
 
-    def forward(self, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """x [B, N, C], mask [N, N] additive -> [B, N, C]."""
-        b, n, _ = x.shape
+    def forward(self, x: torch.Tensor, mask: torch.Tensor, last: int | None = None) -> torch.Tensor:
+        """x [B, N, C], mask [N, N] additive -> [B, N, C]; with `last`, only the last `last`
+        tokens' outputs, [B, last, C]. That is exact in eval mode, where batch norm works
+        token by token; in training it would normalise over fewer tokens."""
+        b = x.shape[0]
 
         def split(t: torch.Tensor) -> torch.Tensor:
-            return t.view(b, n, self.heads, -1).transpose(1, 2)  # [B, heads, N, d]
+            return t.view(b, t.shape[1], self.heads, -1).transpose(1, 2)  # [B, heads, N, d]
 
-        q, k, v = split(self.q(x)), split(self.k(x)), split(self.v(x))
-        y = attend(q, k, v, mask, self.scale).transpose(1, 2).reshape(b, n, -1)
+        xq, m = (x, mask) if last is None else (x[:, -last:], mask[-last:])
+        q, k, v = split(self.q(xq)), split(self.k(x)), split(self.v(x))
+        y = attend(q, k, v, m, self.scale).transpose(1, 2).reshape(b, xq.shape[1], -1)
         y = torch.relu(self.out(y)).transpose(1, 2)  # [B, C, N]
-        y = self.norm(self.drop(y) + x.transpose(1, 2))
+        y = self.norm(self.drop(y) + xq.transpose(1, 2))
         return y.transpose(1, 2)

@@ -67,9 +67,12 @@ class WaypointNet(nn.Module):
         c = x.shape[1]
         tokens = x.reshape(b, t + 1, c, -1).permute(0, 1, 3, 2).reshape(b, -1, c)
         tokens = self.pos_drop(tokens + self.pos)  # time, then space
-        for block in self.attn:
-            tokens = block(tokens, self.mask)
-        o1 = tokens[:, -self.tokens_per_frame :]  # only o1's map is read out
+        for i, block in enumerate(self.attn):
+            # only o1's map is read out: outside training the last layer computes only
+            # o1's tokens (the same numbers, an 11th of that layer's attention)
+            last = i == len(self.attn) - 1 and not self.training
+            tokens = block(tokens, self.mask, self.tokens_per_frame if last else None)
+        o1 = tokens[:, -self.tokens_per_frame :]
         if self.points is None:
             return {"plan": self.readout(o1)}
         heads = self._frame_heads(fine, x, b, t + 1)
