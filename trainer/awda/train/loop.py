@@ -21,6 +21,7 @@ from awda.train.checkpoint import load_latest, save_checkpoint
 from awda.train.config import Config, save_config
 from awda.train.logs import RunLogger
 from awda.train.loss import batch_point_loss, delta_loss, scene_loss, waypoint_loss
+from awda.train.memory import keep_freed_memory
 from awda.train.metrics import evaluate
 from awda.train.samples import FixedPairs, StepBatches, TrainPairs, open_stores
 
@@ -151,6 +152,10 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
     if dist.world > 1 and cfg.frames_first_minutes:
         raise ValueError("frames_first_minutes runs without DDP's gradient sync: one process")
     torch.set_num_threads(cfg.threads)
+    # large activations reuse freed pages instead of faulting in fresh ones (~10 % of a
+    # step on the Zen 5 box: docs/BENCHMARKS.md "Training throughput"); subnormals as zero
+    keep_freed_memory()
+    torch.set_flush_denormal(True)
     torch.manual_seed(cfg.seed + dist.rank)
     store, demo_store = open_stores(cfg)
     data = TrainPairs(store, cfg, demo_store)
