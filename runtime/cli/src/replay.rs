@@ -1,5 +1,11 @@
 //! `awda-run replay FILE`: feeds a recording's inbound frames, at their recorded times,
 //! to a fresh session and checks that every outbound frame comes out bit for bit.
+//!
+//! One exception: a plan the model predicts. tract picks its kernels by CPU (AVX2,
+//! AVX-512, ...), so on another machine the model's waypoints may differ in the last
+//! bits. Such a plan passes when it is within [`MODEL_TOLERANCE_M`] of the recorded one
+//! with the same attributes; the recorded positions then replace it, so everything after
+//! it is still compared bit for bit.
 
 use crate::profile::parse_profile;
 use crate::record::{read, Dir};
@@ -8,11 +14,15 @@ use crate::session::Session;
 use crate::{info, warn};
 use awda_infer::{LoadOptions, Model};
 use awda_schema::limits::{MAX_FRAME_BYTES, MAX_PAYLOAD_BYTES};
-use awda_schema::{decode_frame, encode_frame};
+use awda_schema::{decode_frame, encode_frame, Message, Plan};
 use std::path::Path;
 
+/// How far (metres, any coordinate) a model's plan may be from the recorded one: the
+/// bound the golden test puts on tract against onnxruntime.
+pub const MODEL_TOLERANCE_M: f32 = 1e-5;
+
 /// What a replay found.
-#[derive(Debug, PartialEq, Eq)]
+#[derive(Debug, PartialEq)]
 pub struct ReplayReport {
     /// Inbound frames fed.
     pub frames_in: usize,
@@ -20,6 +30,9 @@ pub struct ReplayReport {
     pub frames_out: usize,
     /// First difference, if any.
     pub mismatch: Option<String>,
+    /// Largest |difference| (m) of a model plan that was not bit for bit but within
+    /// [`MODEL_TOLERANCE_M`]; `None` when every frame was identical.
+    pub model_plan_diff_m: Option<f32>,
 }
 
 /// Replays `file`; `model` overrides the recorded model path.
@@ -43,6 +56,7 @@ pub fn replay(file: &Path, model: Option<&Path>) -> Result<ReplayReport, String>
         ),
         None => None,
     };
+    let with_model = model.is_some();
     let mut session = Session::new(profile, model, header.max_demo_frames);
     let (mut scratch, mut out) = (vec![0u8; MAX_PAYLOAD_BYTES], vec![0u8; MAX_FRAME_BYTES]);
     let mut expected = entries.iter().filter(|e| e.dir == Dir::Out);
@@ -50,6 +64,7 @@ pub fn replay(file: &Path, model: Option<&Path>) -> Result<ReplayReport, String>
         frames_in: 0,
         frames_out: 0,
         mismatch: None,
+        model_plan_diff_m: None,
     };
     let mut last_t = 0u64;
     for (i, entry) in entries
@@ -85,12 +100,19 @@ pub fn replay(file: &Path, model: Option<&Path>) -> Result<ReplayReport, String>
             report.frames_out += 1;
             match expected.next() {
                 Some(want) if want.bytes == got => {}
-                Some(_) => {
-                    report.mismatch = Some(format!(
-                        "outbound frame {} differs (after inbound frame {}): {m:?}",
-                        report.frames_out, report.frames_in
-                    ));
-                    return Ok(report);
+                Some(want) => {
+                    // only a model's plan may differ (tract's kernels differ by CPU)
+                    let close = with_model
+                        .then(|| adopt_close_plan(&mut session, m, &want.bytes))
+                        .flatten();
+                    let Some(d) = close else {
+                        report.mismatch = Some(format!(
+                            "outbound frame {} differs (after inbound frame {}): {m:?}",
+                            report.frames_out, report.frames_in
+                        ));
+                        return Ok(report);
+                    };
+                    report.model_plan_diff_m = Some(report.model_plan_diff_m.unwrap_or(0.0).max(d));
                 }
                 None => {
                     report.mismatch =
@@ -105,10 +127,54 @@ pub fn replay(file: &Path, model: Option<&Path>) -> Result<ReplayReport, String>
     }
     match &report.mismatch {
         None => info!(
-            "replay: {} frames in, {} out, identical",
-            report.frames_in, report.frames_out
+            "replay: {} frames in, {} out, identical{}",
+            report.frames_in,
+            report.frames_out,
+            report
+                .model_plan_diff_m
+                .map(|d| format!(" (the model's plan within {d:.1e} m of the recorded one)"))
+                .unwrap_or_default()
         ),
         Some(m) => warn!("replay: {m}"),
     }
     Ok(report)
+}
+
+/// The recorded plan and its largest coordinate difference from the plan sent, when
+/// `got` and the recorded frame are both plans of the same attributes and clamping.
+fn recorded_plan(got: &Message<'_>, want: &[u8]) -> Option<(f32, Plan)> {
+    let Message::Plan(ours) = got else {
+        return None;
+    };
+    let mut bytes = want.to_vec();
+    let Ok(Message::Plan(theirs)) = decode_frame(&mut bytes) else {
+        return None;
+    };
+    let (a, b) = (&ours.plan.waypoints, &theirs.plan.waypoints);
+    if ours.clamped != theirs.clamped
+        || a.len() != b.len()
+        || a.iter()
+            .zip(b.iter())
+            .any(|(x, y)| x.attributes != y.attributes)
+    {
+        return None;
+    }
+    let d = a
+        .iter()
+        .zip(b.iter())
+        .flat_map(|(x, y)| {
+            x.position
+                .iter()
+                .zip(&y.position)
+                .map(|(p, q)| (p - q).abs())
+        })
+        .fold(0.0f32, f32::max);
+    Some((d, theirs.plan))
+}
+
+/// A model plan within [`MODEL_TOLERANCE_M`] of the recorded one: the session takes the
+/// recorded positions and the replay goes on. The difference, when it did.
+fn adopt_close_plan(session: &mut Session, got: &Message<'_>, want: &[u8]) -> Option<f32> {
+    let (d, plan) = recorded_plan(got, want)?;
+    (d <= MODEL_TOLERANCE_M && session.adopt_recorded_plan(&plan)).then_some(d)
 }

@@ -402,6 +402,12 @@ impl Session {
         }
     }
 
+    /// Replay only: the recorded plan's positions replace the model's (see
+    /// [`Executor::adopt_positions`]); `false` when they cannot.
+    pub fn adopt_recorded_plan(&mut self, recorded: &Plan) -> bool {
+        self.exec.adopt_positions(recorded)
+    }
+
     /// One control step. Steps must increase within an episode: a repeated or earlier
     /// one is answered with the hold and a protocol error (the episode holds from then).
     fn state(&mut self, s: &State, now_ms: u64) -> Replies {

@@ -1,10 +1,13 @@
 //! The shipped models' golden outputs (`models/golden/<model>/`, written on purpose by
 //! `awda golden`): tract reproduces the stored waypoints, both recorded sessions replay
-//! bit for bit, and the oracle episode's primitive trace is the stored one.
+//! bit for bit (the model's plan within `MODEL_TOLERANCE_M`: tract's kernels differ by
+//! CPU), and the oracle episode's primitive trace is the stored one.
 
 use awda_infer::{LoadOptions, Model};
-use awda_run::record::{self, Dir};
-use awda_schema::{decode_frame, Message, Status};
+use awda_run::record::{self, Dir, Recorder};
+use awda_run::replay::MODEL_TOLERANCE_M;
+use awda_schema::limits::{MAX_FRAME_BYTES, MAX_PAYLOAD_BYTES};
+use awda_schema::{decode_frame, encode_frame, Message, Status};
 use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 
@@ -93,6 +96,43 @@ fn recorded_sessions_replay_bit_for_bit() {
                 dir.display()
             );
         }
+    }
+}
+
+/// The golden model episode with its recorded plan's first coordinate moved by `by`
+/// metres, written to a scratch file.
+fn with_recorded_plan_moved(dir: &Path, by: f32) -> PathBuf {
+    let (header, mut entries) =
+        record::read(std::fs::File::open(dir.join("episode.awdarec")).unwrap()).unwrap();
+    let plan = entries
+        .iter_mut()
+        .filter(|e| e.dir == Dir::Out)
+        .find(|e| matches!(decode_frame(&mut e.bytes.clone()), Ok(Message::Plan(_))))
+        .expect("the golden episode sends a plan");
+    let Ok(Message::Plan(mut report)) = decode_frame(&mut plan.bytes.clone()) else {
+        unreachable!()
+    };
+    report.plan.waypoints[0].position[0] += by;
+    let (mut scratch, mut out) = (vec![0u8; MAX_PAYLOAD_BYTES], vec![0u8; MAX_FRAME_BYTES]);
+    let n = encode_frame(&Message::Plan(report), &mut scratch, &mut out).unwrap();
+    plan.bytes = out[..n - 1].to_vec();
+    let path = std::env::temp_dir().join(format!("awda-moved-plan-{}.awdarec", std::process::id()));
+    let mut rec = Recorder::new(std::fs::File::create(&path).unwrap(), &header).unwrap();
+    for e in &entries {
+        rec.frame(e.dir, e.t_ms, &e.bytes).unwrap();
+    }
+    rec.flush().unwrap();
+    path
+}
+
+#[test]
+fn a_model_plan_beyond_the_tolerance_is_a_mismatch() {
+    for (dir, model) in goldens() {
+        let path = with_recorded_plan_moved(&dir, 100.0 * MODEL_TOLERANCE_M);
+        let report = awda_run::replay::replay(&path, Some(&model)).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let why = report.mismatch.expect("a plan 1 mm away must not replay");
+        assert!(why.contains("outbound frame"), "{why}");
     }
 }
 

@@ -169,6 +169,32 @@ impl Executor {
         Ok(report)
     }
 
+    /// Puts `recorded`'s waypoint positions into the plan just set, before its first
+    /// waypoint is reached: for replaying a recording on a CPU whose model arithmetic
+    /// differs in the last bits, so the execution that follows is compared bit for bit.
+    /// Attributes, transitions and flags stay this plan's own. Refused (`false`) without
+    /// a fresh plan, or when the waypoint count or any waypoint's attributes differ.
+    pub fn adopt_positions(&mut self, recorded: &Plan) -> bool {
+        let Some(prepared) = self.plan.as_mut() else {
+            return false;
+        };
+        let ours = &mut prepared.plan.waypoints;
+        let same = self.index == 0
+            && ours.len() == recorded.waypoints.len()
+            && ours
+                .iter()
+                .zip(&recorded.waypoints)
+                .all(|(a, b)| a.attributes == b.attributes);
+        if !same {
+            return false;
+        }
+        for (a, b) in ours.iter_mut().zip(&recorded.waypoints) {
+            a.position = b.position;
+        }
+        self.active = Some(Active::start(prepared.transitions[0], ours[0].position));
+        true
+    }
+
     /// The plan being executed.
     pub fn plan(&self) -> Option<&PreparedPlan> {
         self.plan.as_ref()

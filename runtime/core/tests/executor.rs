@@ -594,3 +594,33 @@ fn a_grasp_that_never_saw_an_object_is_not_redone() {
     let (retried, missed, s) = count_retries(vec![], false);
     assert_eq!((retried, missed, s.retries), (0, 1, 0), "{s:?}");
 }
+
+#[test]
+fn a_recorded_plans_positions_are_adopted_only_before_the_first_waypoint() {
+    let mut exec = executor();
+    exec.start_episode(1, profile().eye_in_hand.intrinsics);
+    assert!(
+        !exec.adopt_positions(&plan(&[([0.0, 0.6, 0.2], 0)])),
+        "no plan yet"
+    );
+    exec.set_plan(&plan(&[([0.1, 0.6, 0.2], 0), ([0.0, 0.8, 0.25], 0)]))
+        .unwrap();
+    let moved = plan(&[([0.1, 0.65, 0.2], 0), ([0.0, 0.75, 0.25], 0)]);
+    let other_attributes = plan(&[([0.1, 0.65, 0.2], 0), ([0.0, 0.75, 0.25], 1)]);
+    assert!(!exec.adopt_positions(&other_attributes));
+    assert!(
+        !exec.adopt_positions(&plan(&[([0.1, 0.65, 0.2], 0)])),
+        "one waypoint of two"
+    );
+    assert!(exec.adopt_positions(&moved));
+    assert_eq!(exec.plan().unwrap().plan, moved);
+    let mut robot = SimRobot::new([0.1, 0.6, 0.2], vec![]);
+    let cmds = run(&mut exec, &mut robot, 500);
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+    assert!(
+        dist(robot.tcp, [0.0, 0.75, 0.25]) <= 0.01,
+        "{:?}",
+        robot.tcp
+    );
+    assert!(!exec.adopt_positions(&moved), "the plan has started");
+}
