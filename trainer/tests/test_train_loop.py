@@ -105,6 +105,8 @@ def test_wall_clock_budget_ends_the_run_with_a_checkpoint(data: Path, tmp_path: 
     t0 = time.perf_counter()
     train(cfg, tmp_path / "run")
     assert time.perf_counter() - t0 < 120
+    # training flushed subnormals to zero; after it, floats are IEEE again
+    assert sys.float_info.min / 2 > 0.0
     ckpts = list_checkpoints(tmp_path / "run" / "checkpoints")
     state = torch.load(ckpts[-1], map_location="cpu", weights_only=True)
     assert 0 < state["step"] < 100000 and state["elapsed_s"] >= 3.0

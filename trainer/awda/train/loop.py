@@ -146,16 +146,24 @@ def train(cfg: Config, run_dir: str | Path, init: str | Path | None = None) -> d
     `init`: a checkpoint whose weights a new run starts from (fine-tuning with other
     settings; the optimiser and the step count start afresh). Ignored when resuming.
     """
-    run_dir = Path(run_dir)
+    # subnormals as zero while training only: the flag is the thread's floating-point
+    # state, and code run after (hypothesis' float strategies, a user's) needs IEEE floats
+    torch.set_flush_denormal(True)
+    try:
+        return _train(cfg, Path(run_dir), init)
+    finally:
+        torch.set_flush_denormal(False)
+
+
+def _train(cfg: Config, run_dir: Path, init: str | Path | None) -> dict[str, Any]:
     _check(cfg)
     dist = ddp.setup(cfg.device)
     if dist.world > 1 and cfg.frames_first_minutes:
         raise ValueError("frames_first_minutes runs without DDP's gradient sync: one process")
     torch.set_num_threads(cfg.threads)
     # large activations reuse freed pages instead of faulting in fresh ones (~10 % of a
-    # step on the Zen 5 box: docs/BENCHMARKS.md "Training throughput"); subnormals as zero
+    # step on the Zen 5 box: docs/BENCHMARKS.md "Training throughput")
     keep_freed_memory()
-    torch.set_flush_denormal(True)
     torch.manual_seed(cfg.seed + dist.rank)
     store, demo_store = open_stores(cfg)
     data = TrainPairs(store, cfg, demo_store)
