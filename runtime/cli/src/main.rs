@@ -153,18 +153,11 @@ fn serve(a: &ServeArgs) -> Result<ExitCode, String> {
 
 fn replay(a: &ReplayArgs) -> Result<ExitCode, String> {
     let report = awda_run::replay::replay(&a.file, a.model.as_deref())?;
-    let within = report
-        .model_plan_diff_m
-        .map(|d| format!(" (the model's plan within {d:.1e} m of the recorded one)"))
-        .unwrap_or_default();
     println!(
         "{} frames in, {} frames out: {}",
         report.frames_in,
         report.frames_out,
-        report
-            .mismatch
-            .clone()
-            .unwrap_or_else(|| format!("identical{within}"))
+        report.verdict()
     );
     Ok(if report.mismatch.is_none() {
         ExitCode::SUCCESS

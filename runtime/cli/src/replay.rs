@@ -35,6 +35,19 @@ pub struct ReplayReport {
     pub model_plan_diff_m: Option<f32>,
 }
 
+impl ReplayReport {
+    /// The first difference, or "identical" (with the model plan's difference, if any).
+    pub fn verdict(&self) -> String {
+        match (&self.mismatch, self.model_plan_diff_m) {
+            (Some(m), _) => m.clone(),
+            (None, Some(d)) => {
+                format!("identical (the model's plan within {d:.1e} m of the recorded one)")
+            }
+            (None, None) => "identical".into(),
+        }
+    }
+}
+
 /// Replays `file`; `model` overrides the recorded model path.
 pub fn replay(file: &Path, model: Option<&Path>) -> Result<ReplayReport, String> {
     let f = std::fs::File::open(file).map_err(|e| format!("{}: {e}", file.display()))?;
@@ -125,17 +138,15 @@ pub fn replay(file: &Path, model: Option<&Path>) -> Result<ReplayReport, String>
     if expected.next().is_some() {
         report.mismatch = Some("the recording has more outbound frames than the replay".into());
     }
-    match &report.mismatch {
-        None => info!(
-            "replay: {} frames in, {} out, identical{}",
-            report.frames_in,
-            report.frames_out,
-            report
-                .model_plan_diff_m
-                .map(|d| format!(" (the model's plan within {d:.1e} m of the recorded one)"))
-                .unwrap_or_default()
-        ),
-        Some(m) => warn!("replay: {m}"),
+    let line = format!(
+        "replay: {} frames in, {} out, {}",
+        report.frames_in,
+        report.frames_out,
+        report.verdict()
+    );
+    match report.mismatch {
+        None => info!("{line}"),
+        Some(_) => warn!("{line}"),
     }
     Ok(report)
 }
