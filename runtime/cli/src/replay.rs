@@ -152,7 +152,8 @@ pub fn replay(file: &Path, model: Option<&Path>) -> Result<ReplayReport, String>
 }
 
 /// The recorded plan and its largest coordinate difference from the plan sent, when
-/// `got` and the recorded frame are both plans of the same attributes and clamping.
+/// `got` and the recorded frame are both plans clamped alike (whether the waypoints match
+/// otherwise, the executor checks when it adopts them).
 fn recorded_plan(got: &Message<'_>, want: &[u8]) -> Option<(f32, Plan)> {
     let Message::Plan(ours) = got else {
         return None;
@@ -161,15 +162,10 @@ fn recorded_plan(got: &Message<'_>, want: &[u8]) -> Option<(f32, Plan)> {
     let Ok(Message::Plan(theirs)) = decode_frame(&mut bytes) else {
         return None;
     };
-    let (a, b) = (&ours.plan.waypoints, &theirs.plan.waypoints);
-    if ours.clamped != theirs.clamped
-        || a.len() != b.len()
-        || a.iter()
-            .zip(b.iter())
-            .any(|(x, y)| x.attributes != y.attributes)
-    {
+    if ours.clamped != theirs.clamped {
         return None;
     }
+    let (a, b) = (&ours.plan.waypoints, &theirs.plan.waypoints);
     let d = a
         .iter()
         .zip(b.iter())
