@@ -11,6 +11,7 @@ import torch
 
 from awda.export.manifest import build_manifest
 from awda.export.onnx_export import (
+    EnsembleHead,
     ExportCheckError,
     TaskHead,
     export_onnx,
@@ -107,3 +108,20 @@ def test_self_check_fails_loudly_on_a_mismatch(tmp_path) -> None:
     obs = np.zeros((1, 32, 32, 3), np.uint8)
     with pytest.raises(ExportCheckError, match="differs"):
         self_check(path, TaskHead(net).eval(), [(demo, obs)])
+
+
+def test_an_ensemble_exports_the_mean_of_its_nets(tmp_path) -> None:
+    net, _, _ = _export(tmp_path)
+    other = WaypointNet(CFG).eval()
+    manifest = read_manifest(tmp_path / "m.onnx")
+    report = export_onnx([net, other], tmp_path / "e.onnx", manifest)
+    assert report["max_abs_error"] <= 1e-4  # onnxruntime against the torch mean
+    demo = torch.randint(0, 256, (1, 3, 32, 32, 3), dtype=torch.uint8)
+    obs = torch.randint(0, 256, (1, 32, 32, 3), dtype=torch.uint8)
+    with torch.no_grad():
+        got = EnsembleHead([net, other]).eval()(demo, obs)
+        want = (TaskHead(net)(demo, obs) + TaskHead(other)(demo, obs)) / 2
+    torch.testing.assert_close(got, want)
+    wider = WaypointNet(ModelConfig(**{**CFG.__dict__, "hidden": 16}))
+    with pytest.raises(ValueError, match="one model config"):
+        export_onnx([net, wider], tmp_path / "x.onnx", manifest)

@@ -6,10 +6,12 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
-from awda.export.run import export_run
+from awda.export.onnx_export import read_manifest
+from awda.export.run import export_ensemble, export_run
 from awda.train.averaging import WeightAverage, lr_factor, run_weights
 from awda.train.checkpoint import list_checkpoints, load_checkpoint
 from awda.train.config import load_config
@@ -77,6 +79,11 @@ def test_a_run_keeps_resumes_and_exports_its_average(data: Path, tmp_path: Path)
     raw = export_run(tmp_path / "b", tmp_path / "raw.onnx", weights="raw")
     assert ema["max_abs_error"] <= 1e-4 and raw["max_abs_error"] <= 1e-4
     assert (tmp_path / "ema.onnx").read_bytes() != (tmp_path / "raw.onnx").read_bytes()
+    # an ensemble of a run with itself plans what the run plans
+    export_ensemble([tmp_path / "b", tmp_path / "b"], tmp_path / "ens.onnx", weights="ema")
+    one, two = (np.load(tmp_path / f"{m}.onnx.golden.npz")["waypoints"] for m in ("ema", "ens"))
+    np.testing.assert_allclose(two, one, atol=1e-6)
+    assert "-ens2-" in read_manifest(tmp_path / "ens.onnx")["model_id"]
     from awda.train.report import write_report
 
     text = write_report(tmp_path / "b", pairs=4, weights="raw", out=tmp_path / "r.md").read_text()

@@ -14,7 +14,9 @@ def test_subcommands_are_registered() -> None:
     args = build_parser().parse_args(["train", "--preset", "quick", "--make"])
     assert args.func is train_cli.cmd_train and args.make
     args = build_parser().parse_args(["export", "--run", "runs/x"])
-    assert args.run == "runs/x"
+    assert args.run == ["runs/x"]
+    args = build_parser().parse_args(["export", "--run", "a", "--run", "b", "--out", "e.onnx"])
+    assert args.run == ["a", "b"]
 
 
 def test_missing_data_is_generated_with_the_presets_data_preset(tmp_path, monkeypatch) -> None:

@@ -8,10 +8,16 @@ import argparse
 def cmd_export(args: argparse.Namespace) -> int:
     """Export and print where the model is."""
     from awda.export.onnx_export import ExportCheckError
-    from awda.export.run import export_run
+    from awda.export.run import export_ensemble, export_run
 
     try:
-        report = export_run(args.run, args.out, args.checkpoint, args.weights)
+        if len(args.run) == 1:
+            report = export_run(args.run[0], args.out, args.checkpoint, args.weights)
+        elif args.out is None or args.checkpoint is not None:
+            print("an ensemble (several --run) needs --out and takes no --checkpoint")
+            return 2
+        else:
+            report = export_ensemble(args.run, args.out, args.weights)
     except ExportCheckError as e:
         print(f"export check FAILED: {e}")
         return 1
@@ -26,7 +32,13 @@ def cmd_export(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `awda export`."""
     p = subparsers.add_parser("export", help="export a trained run to ONNX with its manifest")
-    p.add_argument("--run", required=True, help="run folder (holds config.yaml, checkpoints/)")
+    p.add_argument(
+        "--run",
+        required=True,
+        action="append",
+        help="run folder (holds config.yaml, checkpoints/); repeated: export the mean of "
+        "the runs' plans (a seed ensemble)",
+    )
     p.add_argument("--checkpoint", default=None, help="a checkpoint file (default: the newest)")
     p.add_argument("--out", default=None, help="model path (default <run>/export/<id>.onnx)")
     from awda.train.averaging import WEIGHTS

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +43,18 @@ class TaskHead(nn.Module):
         return out[:, 0, self.first : self.last]
 
 
+class EnsembleHead(nn.Module):
+    """The mean of several nets' TaskHead outputs, in one graph: a seed ensemble. The nets
+    share one config, so (u, v, w) and the attribute values are on the same scales."""
+
+    def __init__(self, nets: Sequence[WaypointNet]) -> None:
+        super().__init__()
+        self.heads = nn.ModuleList(TaskHead(n) for n in nets)
+
+    def forward(self, demo: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:  # noqa: D102
+        return torch.stack([h(demo, obs) for h in self.heads]).mean(dim=0)
+
+
 def _random_inputs(t: int, s: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     return (
@@ -52,7 +65,7 @@ def _random_inputs(t: int, s: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 
 def self_check(
     path: Path,
-    head: TaskHead,
+    head: nn.Module,
     inputs: list[tuple[np.ndarray, np.ndarray]],
     tolerance: float = TOLERANCE,
 ) -> float:
@@ -80,20 +93,24 @@ def self_check(
 
 
 def export_onnx(
-    net: WaypointNet,
+    net: WaypointNet | Sequence[WaypointNet],
     path: str | Path,
     manifest: dict[str, Any],
     real_inputs: list[tuple[np.ndarray, np.ndarray]] | None = None,
 ) -> dict[str, Any]:
     """Write `path` (+ `<path>.manifest.json`), check it, and return a report dict.
 
+    Several nets (one config) are exported as their mean (`EnsembleHead`).
     `real_inputs` are (demo u8 [1, T, H, W, 3], obs u8 [1, H, W, 3]) pairs from real data;
     the check runs on them and on two random inputs.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    t, s = net.cfg.frames, net.cfg.image_size
-    head = TaskHead(net).eval()
+    nets = [net] if isinstance(net, WaypointNet) else list(net)
+    if not nets or any(n.cfg != nets[0].cfg for n in nets):
+        raise ValueError("an ensemble needs one or more nets of one model config")
+    t, s = nets[0].cfg.frames, nets[0].cfg.image_size
+    head = (TaskHead(nets[0]) if len(nets) == 1 else EnsembleHead(nets)).eval()
     demo, obs = (torch.from_numpy(a) for a in _random_inputs(t, s, 0))
     # The TorchScript-based exporter gives plain static-shape opset-17 graphs; tract loads
     # its output (DESIGN.md) and it needs no extra packages.

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -35,15 +37,10 @@ def _real_inputs(cfg: Any, count: int) -> tuple[list[tuple[np.ndarray, np.ndarra
     return inputs, camera
 
 
-def export_run(
-    run_dir: str | Path,
-    out: str | Path | None = None,
-    checkpoint: str | Path | None = None,
-    weights: str = "auto",
-) -> dict[str, Any]:
-    """Export head 0 of the run's newest (or the given) checkpoint; `weights` "auto" is
-    what the run chose for it (train/select.py), else its average where kept; returns
-    the report."""
+def _load_run(
+    run_dir: str | Path, checkpoint: str | Path | None, weights: str
+) -> tuple[Any, dict, WaypointNet, str]:
+    """(resolved config, checkpoint state, net in eval mode, the weights it holds)."""
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").is_file():
         raise FileNotFoundError(
@@ -55,14 +52,15 @@ def export_run(
     if not ckpts:
         raise FileNotFoundError(f"{run_dir}: no checkpoint to export (train with `awda train`)")
     state = load_checkpoint(ckpts[-1])
+    state["path"] = str(ckpts[-1])
     net = WaypointNet(cfg.model)
     weights = resolve_weights(run_dir, state, weights)
     net.load_state_dict(run_weights(state, weights))
-    net.eval()
-    real, camera = _real_inputs(cfg, 2)
-    raw = "-raw" if weights == "raw" and "ema" in state else ""
-    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{raw}"
-    manifest = build_manifest(
+    return cfg, state, net.eval(), weights
+
+
+def _manifest(cfg: Any, state: dict, model_id: str, camera: np.ndarray) -> dict[str, Any]:
+    return build_manifest(
         cfg.model,
         model_id=model_id,
         preset=cfg.preset,
@@ -71,7 +69,45 @@ def export_run(
         attributes=ATTRIBUTE_NAMES[: cfg.model.attributes],
         data=state.get("data", {}),
     )
-    out = Path(out) if out else run_dir / "export" / f"{model_id}.onnx"
-    report = export_onnx(net, out, manifest, real)
-    report["checkpoint"] = str(ckpts[-1])
+
+
+def export_run(
+    run_dir: str | Path,
+    out: str | Path | None = None,
+    checkpoint: str | Path | None = None,
+    weights: str = "auto",
+) -> dict[str, Any]:
+    """Export head 0 of the run's newest (or the given) checkpoint; `weights` "auto" is
+    what the run chose for it (train/select.py), else its average where kept; returns
+    the report."""
+    cfg, state, net, weights = _load_run(run_dir, checkpoint, weights)
+    real, camera = _real_inputs(cfg, 2)
+    raw = "-raw" if weights == "raw" and "ema" in state else ""
+    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{raw}"
+    out = Path(out) if out else Path(run_dir) / "export" / f"{model_id}.onnx"
+    report = export_onnx(net, out, _manifest(cfg, state, model_id, camera), real)
+    report["checkpoint"] = state["path"]
+    return report
+
+
+def export_ensemble(
+    run_dirs: Sequence[str | Path], out: str | Path, weights: str = "auto"
+) -> dict[str, Any]:
+    """Export the mean of several runs' plans (their newest checkpoints, each with the
+    weights `weights` resolves to) as one model. The runs must share the model config and
+    the data's camera; the first run's data and real inputs fill the manifest."""
+    loaded = [_load_run(r, None, weights) for r in run_dirs]
+    cfg, state = loaded[0][0], loaded[0][1]
+    if any(c.model != cfg.model for c, *_ in loaded):
+        raise ValueError("the runs of an ensemble must share one model config")
+    real, camera = _real_inputs(cfg, 2)
+    for run, (c, *_) in zip(run_dirs[1:], loaded[1:], strict=True):
+        if not np.allclose(_real_inputs(c, 1)[1], camera):
+            raise ValueError(f"{run}: its data's camera differs from {run_dirs[0]}'s")
+    parts = [f"{s['config_hash']}-s{s['step']}-{w}" for _, s, _, w in loaded]
+    digest = hashlib.sha256("+".join(parts).encode()).hexdigest()
+    model_id = f"awda-{cfg.preset}-ens{len(loaded)}-{digest[:8]}"
+    manifest = _manifest(cfg, {**state, "config_hash": digest}, model_id, camera)
+    report = export_onnx([n for _, _, n, _ in loaded], out, manifest, real)
+    report["checkpoint"] = " + ".join(s["path"] for _, s, _, _ in loaded)
     return report
