@@ -91,6 +91,9 @@ impl DepthView<'_> {
     }
 
     /// Depth of pixel `(col, row)` in metres; `None` for no reading or out of range.
+    // Inlined across crates: the localiser calls it for every pixel (docs/BENCHMARKS.md,
+    // "Control step").
+    #[inline]
     pub fn metres(&self, col: usize, row: usize) -> Option<f32> {
         if col >= self.width as usize || row >= self.height as usize {
             return None;

@@ -20,7 +20,7 @@
 //! the plan's grasp point) rather than the one nearest the image centre.
 
 use crate::geometry::{pixel_to_robot, EyeInHand};
-use awda_schema::image::ImageError;
+use awda_schema::image::{DepthView, ImageError};
 use awda_schema::limits::MAX_DEPTH_PIXELS;
 use awda_schema::profile::DepthLimits;
 use awda_schema::{DepthObservation, Intrinsics, Vec3};
@@ -96,6 +96,29 @@ struct Window {
     top: f32,
 }
 
+/// A depth image's pixels as robot-frame points, kept when they are candidates: a reading
+/// within `max_range` and a height strictly between `floor` and `ceiling`.
+struct Candidates<'a> {
+    k: &'a Intrinsics,
+    camera: EyeInHand,
+    depth: &'a DepthView<'a>,
+    max_range: f32,
+    floor: f32,
+    ceiling: f32,
+}
+
+impl Candidates<'_> {
+    #[inline(always)]
+    fn at(&self, col: usize, row: usize) -> Option<Vec3> {
+        let d = self.depth.metres(col, row)?;
+        if d > self.max_range {
+            return None;
+        }
+        let p = pixel_to_robot(self.k, &self.camera, col, row, d);
+        (p[2] > self.floor && p[2] < self.ceiling).then_some(p)
+    }
+}
+
 /// Connected-component localiser with its buffers (about 48 KiB; allocate it once).
 pub struct Localiser {
     mask: [u8; MAX_PIXELS],
@@ -150,34 +173,36 @@ impl Localiser {
         }
         let (w, h) = (depth.width as usize, depth.height as usize);
         let table_floor = limits.table_height + limits.min_object_height;
-        let camera = EyeInHand::new(&obs.pose);
-        let point_at = |i: usize| -> Option<Vec3> {
-            let (col, row) = (i % w, i / w);
-            let d = depth.metres(col, row)?;
-            if d > limits.max_range {
-                return None;
-            }
-            let p = pixel_to_robot(k, &camera, col, row, d);
-            (p[2] > table_floor && p[2] < ceiling).then_some(p)
+        let points = Candidates {
+            k,
+            camera: EyeInHand::new(&obs.pose),
+            depth: &obs.depth,
+            max_range: limits.max_range,
+            floor: table_floor,
+            ceiling,
         };
-        // Pass 1: the candidates, and their height histogram for the support.
+        let point_at = |i: usize| points.at(i % w, i / w);
+        // Pass 1: the candidates, and their height histogram for the support. Rows and
+        // columns are walked, not indices divided: this pass visits every pixel.
         self.bands = [0; SUPPORT_BANDS];
         let band = limits.support_band;
         let estimate = limits.support_fraction > 0.0 && band > 0.0 && band.is_finite();
-        for i in 0..w * h {
-            self.mask[i] = match point_at(i) {
-                Some(p) => {
-                    if estimate {
-                        let b = (p[2] - table_floor) / band;
-                        if b < SUPPORT_BANDS as f32 {
-                            // b >= 0: the point is above the floor
-                            self.bands[b as usize] = self.bands[b as usize].saturating_add(1);
+        for row in 0..h {
+            for col in 0..w {
+                self.mask[row * w + col] = match points.at(col, row) {
+                    Some(p) => {
+                        if estimate {
+                            let b = (p[2] - table_floor) / band;
+                            if b < SUPPORT_BANDS as f32 {
+                                // b >= 0: the point is above the floor
+                                self.bands[b as usize] = self.bands[b as usize].saturating_add(1);
+                            }
                         }
+                        OBJECT
                     }
-                    OBJECT
-                }
-                None => EMPTY,
-            };
+                    None => EMPTY,
+                };
+            }
         }
         if let Some((top, count)) = estimate.then(|| self.support(limits, w * h)).flatten() {
             let floor = table_floor.max(top + limits.min_object_height);
