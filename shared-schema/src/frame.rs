@@ -7,7 +7,10 @@
 use crate::limits::{MAX_FRAME_BYTES, MAX_PAYLOAD_BYTES, PROTOCOL_VERSION};
 use crate::message::{Message, MESSAGE_KINDS};
 
-const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+// Slice-by-16 (16 KiB of tables in read-only memory): the same checksum as the bytewise
+// table at several times its speed over a depth image (docs/BENCHMARKS.md, "Control step").
+const CRC: crc::Crc<u32, crc::Table<16>> =
+    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
 const CRC_BYTES: usize = 4;
 
 /// Why a frame could not be encoded or decoded.
