@@ -94,12 +94,11 @@ def export_ensemble(
     run_dirs: Sequence[str | Path], out: str | Path, weights: str = "auto"
 ) -> dict[str, Any]:
     """Export the mean of several runs' plans (their newest checkpoints, each with the
-    weights `weights` resolves to) as one model. The runs must share the model config and
-    the data's camera; the first run's data and real inputs fill the manifest."""
+    weights `weights` resolves to) as one model. The runs must share the model config
+    (`export_onnx` checks) and the data's camera; the first run's data and real inputs
+    fill the manifest."""
     loaded = [_load_run(r, None, weights) for r in run_dirs]
     cfg, state = loaded[0][0], loaded[0][1]
-    if any(c.model != cfg.model for c, *_ in loaded):
-        raise ValueError("the runs of an ensemble must share one model config")
     real, camera = _real_inputs(cfg, 2)
     for run, (c, *_) in zip(run_dirs[1:], loaded[1:], strict=True):
         if not np.allclose(_real_inputs(c, 1)[1], camera):
