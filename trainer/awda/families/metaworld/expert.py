@@ -1,4 +1,5 @@
-"""Meta-World's scripted experts as rollout controllers."""
+"""Meta-World's scripted experts as rollout controllers, with our own where theirs is
+broken."""
 
 from __future__ import annotations
 
@@ -20,5 +21,48 @@ class MetaWorldExpert:
         return self.policy.get_action(obs)
 
 
-def make_expert(task: str, robot: str) -> MetaWorldExpert:
-    return MetaWorldExpert(task)
+def _toward(hand: np.ndarray, target: np.ndarray, gain: float) -> np.ndarray:
+    return np.clip(gain * (target - hand), -1.0, 1.0)
+
+
+class HandlePullExpert:
+    """handle-pull with the hand closed: in front of the bar, under it, then up slowly.
+
+    Meta-World's v3 policy, once the hand is over the handle, moves it towards the bar's
+    height broadcast to all three axes (a scalar where a point was meant). The hand then
+    saws back and forth and lifts the bar in small bites: a path five waypoints cannot
+    follow (the oracle scored 0 of 10 on it). This expert is stateless, as theirs is; the
+    phase is read from where the hand is against the bar (`obs[4:7]`, its right end).
+    Its numbers were measured on variations 500000000-49: 50 of 50 succeed, and lifting
+    at gain 10 instead of 5 lets the bar slip off the fingers (0 of 10).
+    """
+
+    name = "HandlePullExpert"
+    UNDER = np.array([0.0, -0.02, -0.02])  # hand under the bar, from its right end
+    FRONT = np.array([0.0, -0.06, 0.0])  # where the hand goes down, clear of the bar
+    TRAVEL = 0.08  # height above `front` at which the hand comes over
+    LIFT = 0.12  # how far above `under` the lift aims
+    GAIN, LIFT_GAIN = 25.0, 5.0
+
+    def __call__(self, obs: np.ndarray, scene: Scene) -> np.ndarray:
+        hand, bar = obs[:3], obs[4:7]
+        under = bar + self.UNDER
+        front = under + self.FRONT
+        gain = self.GAIN
+        if np.linalg.norm(hand[:2] - under[:2]) <= 0.015 and hand[2] < bar[2] + 0.03:
+            target, gain = under + [0.0, 0.0, self.LIFT], self.LIFT_GAIN
+        elif hand[2] <= under[2] + 0.015:
+            target = under  # low in front of the bar: slide under it
+        elif np.linalg.norm(hand[:2] - front[:2]) <= 0.02:
+            target = front  # go down in front of it
+        else:
+            target = front + [0.0, 0.0, self.TRAVEL]
+        return np.append(_toward(hand, target, gain), 1.0)  # the hand stays closed
+
+
+OWN_EXPERTS = {"handle-pull-v3": HandlePullExpert}
+
+
+def make_expert(task: str, robot: str) -> MetaWorldExpert | HandlePullExpert:
+    own = OWN_EXPERTS.get(task)
+    return own() if own else MetaWorldExpert(task)

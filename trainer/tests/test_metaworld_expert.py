@@ -1,0 +1,35 @@
+"""Our own Meta-World experts, where the library's policy cannot be imitated."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from awda.data.rollout import run_expert
+from awda.families.metaworld.expert import HandlePullExpert, MetaWorldExpert, make_expert
+
+
+def test_make_expert_picks_ours_only_where_we_have_one() -> None:
+    assert isinstance(make_expert("handle-pull-v3", "sawyer"), HandlePullExpert)
+    assert isinstance(make_expert("handle-pull-side-v3", "sawyer"), MetaWorldExpert)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    from awda.families.metaworld.scene import Scene
+
+    s = Scene("handle-pull-v3", image_size=64, depth_size=32, seed=0)
+    yield s
+    s.close()
+
+
+@pytest.mark.parametrize("variation", [500000000, 500000005, 500000012])
+def test_handle_pull_expert_lifts_the_bar_in_one_straight_stroke(scene, variation) -> None:
+    """5 and 12 start with the hand over the bar (it must not press down on it). The
+    library's policy saws back and forth in y (~4 cm) on its way up; ours keeps y fixed."""
+    rec = run_expert(scene, variation, HandlePullExpert(), steps_after_success=0)
+    arr = rec.arrays()
+    assert arr["success"].any() and rec.num_states < 120
+    rising = arr["tcp"][np.argmin(arr["tcp"][:, 2]) :]  # from the lowest point on
+    assert np.ptp(rising[:, 1]) < 0.01
+    assert np.all(arr["action"][:, 3] == 1.0)  # the hand stays closed
