@@ -61,12 +61,6 @@ pub struct MoveGains {
     pub tolerance: f32,
     /// Step cap per waypoint; then the move is aborted.
     pub max_steps: u16,
-    /// A move that comes no closer to its waypoint (by 1 mm) for this many consecutive
-    /// steps is blocked (the hand presses on something that does not give: a lever's
-    /// arc, a button's stop), and the next waypoint starts; 0 (the default, for profiles
-    /// older than the field): it pushes on until `max_steps`.
-    #[serde(default)]
-    pub stall_steps: u16,
 }
 
 /// Grasp primitive gains and limits.

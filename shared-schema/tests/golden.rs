@@ -211,10 +211,6 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
         .collect();
     let p: RobotProfile = toml::from_str(&old).expect("an old profile still parses");
     assert_eq!(p.depth.support_fraction, 0.0);
-    assert_eq!(
-        p.motion.stall_steps, 0,
-        "a move pushes on until its step cap"
-    );
     assert_eq!(p.depth.support_band, 0.01);
     assert_eq!(p.depth.max_component_fraction, 1.0);
     assert_eq!(

@@ -51,13 +51,7 @@ pub enum MoveStep {
     Reached,
     /// The step cap ran out before the target was reached.
     TimedOut,
-    /// No closer for the profile's `stall_steps`: something holds the hand back, and
-    /// the waypoint counts as reached where it is.
-    Blocked,
 }
-
-/// Progress (metres) that resets a move's stall count.
-pub const MOVE_PROGRESS: f32 = 0.001;
 
 /// A move towards one target, with its own step counter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,36 +60,18 @@ pub struct MoveTo {
     pub target: Vec3,
     /// Steps taken so far.
     pub steps: u16,
-    /// The closest the hand has come, metres.
-    pub closest: f32,
-    /// Consecutive steps that came no closer than `closest` by `MOVE_PROGRESS`.
-    pub stalled: u16,
 }
 
 impl MoveTo {
     /// A fresh move towards `target`.
     pub fn new(target: Vec3) -> Self {
-        Self {
-            target,
-            steps: 0,
-            closest: f32::INFINITY,
-            stalled: 0,
-        }
+        Self { target, steps: 0 }
     }
 
     /// One control step from `tcp`.
     pub fn step(&mut self, tcp: Vec3, gains: &MoveGains, scale: &ActionScale) -> MoveStep {
-        let dist = norm(sub(self.target, tcp));
-        if dist <= gains.tolerance {
+        if norm(sub(self.target, tcp)) <= gains.tolerance {
             return MoveStep::Reached;
-        }
-        if dist < self.closest - MOVE_PROGRESS {
-            (self.closest, self.stalled) = (dist, 0);
-        } else {
-            self.stalled += 1;
-        }
-        if gains.stall_steps > 0 && self.stalled >= gains.stall_steps {
-            return MoveStep::Blocked;
         }
         if self.steps >= gains.max_steps {
             return MoveStep::TimedOut;

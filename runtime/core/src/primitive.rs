@@ -206,7 +206,7 @@ impl Active {
         match self {
             Active::Move { mv, hand } => match mv.step(tcp, &lim.motion, &lim.move_scale(*hand)) {
                 MoveStep::Delta(d) => act(d, hand.closed(), false),
-                MoveStep::Reached | MoveStep::Blocked => Outcome::Done { held: None },
+                MoveStep::Reached => Outcome::Done { held: None },
                 MoveStep::TimedOut => Outcome::Aborted,
             },
             Active::Grasp(g) => match g.step(tcp, gripper, fix, &lim.grasp_config()) {
@@ -228,9 +228,7 @@ impl Active {
                 match r.step(tcp, wait, &lim.motion, &lim.action) {
                     ReleaseStep::Opening => act([0.0; 3], false, false),
                     ReleaseStep::Moving(MoveStep::Delta(d)) => act(d, false, false),
-                    ReleaseStep::Moving(MoveStep::Reached | MoveStep::Blocked) => {
-                        Outcome::Done { held: None }
-                    }
+                    ReleaseStep::Moving(MoveStep::Reached) => Outcome::Done { held: None },
                     ReleaseStep::Moving(MoveStep::TimedOut) => Outcome::Aborted,
                 }
             }

@@ -50,7 +50,7 @@ fn move_reaches_within_tolerance() {
                 steps += 1;
             }
             MoveStep::Reached => break,
-            other => panic!("{other:?} at {tcp:?}"),
+            MoveStep::TimedOut => panic!("timed out at {tcp:?}"),
         }
     }
     let err: f32 = (0..3)
@@ -64,8 +64,7 @@ fn move_reaches_within_tolerance() {
 
 #[test]
 fn move_times_out_at_the_step_cap() {
-    let mut l = limits();
-    l.motion.stall_steps = 0;
+    let l = limits();
     let mut mv = MoveTo::new([0.3, 0.7, 0.2]);
     let stuck = [0.0, 0.7, 0.2];
     for _ in 0..l.motion.max_steps {
@@ -75,25 +74,6 @@ fn move_times_out_at_the_step_cap() {
         ));
     }
     assert_eq!(mv.step(stuck, &l.motion, &l.action), MoveStep::TimedOut);
-}
-
-#[test]
-fn a_blocked_move_ends_after_its_stall_steps() {
-    let mut l = limits();
-    l.motion.stall_steps = 5;
-    let mut mv = MoveTo::new([0.3, 0.7, 0.2]);
-    // progress, then four steps that creep less than a millimetre past x = 0.0395
-    for x in [0.0, 0.02, 0.0395, 0.0395, 0.0398, 0.0399, 0.0401] {
-        assert!(matches!(
-            mv.step([x, 0.7, 0.2], &l.motion, &l.action),
-            MoveStep::Delta(_)
-        ));
-    }
-    // the fifth step without a millimetre of progress
-    assert_eq!(
-        mv.step([0.0403, 0.7, 0.2], &l.motion, &l.action),
-        MoveStep::Blocked
-    );
 }
 
 /// Drives a grasp with an ideal robot: the hand goes where it is sent.

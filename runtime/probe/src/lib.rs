@@ -40,7 +40,6 @@ fn limits() -> Limits {
             gain: 10.0,
             tolerance: 0.01,
             max_steps: 100,
-            stall_steps: 5,
         },
         grasp: GraspGains {
             hover_height: 0.15,

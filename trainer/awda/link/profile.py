@@ -57,7 +57,6 @@ class MoveGains:
     gain: Annotated[float, F32]
     tolerance: Annotated[float, F32]
     max_steps: Annotated[int, U16]
-    stall_steps: Annotated[int, U16] = 0  # `#[serde(default)]` in Rust
 
 
 @dataclass(frozen=True)
