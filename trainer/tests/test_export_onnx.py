@@ -125,3 +125,34 @@ def test_an_ensemble_exports_the_mean_of_its_nets(tmp_path) -> None:
     wider = WaypointNet(ModelConfig(**{**CFG.__dict__, "hidden": 16}))
     with pytest.raises(ValueError, match="one model config"):
         export_onnx([net, wider], tmp_path / "x.onnx", manifest)
+
+
+def test_half_weights_halve_the_file_and_stay_exact(tmp_path) -> None:
+    net, path, full = _export(tmp_path)
+    manifest = read_manifest(path)
+    before = {k: v.clone() for k, v in net.state_dict().items()}
+    report = export_onnx(net, tmp_path / "h.onnx", manifest, half=True)
+    # the check compares onnxruntime with the rounded net: as exact as the float32 export
+    assert report["max_abs_error"] <= 1e-4 and report["float16_tensors"] > 0
+    weights = [
+        sum(i.ByteSize() for i in onnx.load(str(p)).graph.initializer)
+        for p in (path, tmp_path / "h.onnx")
+    ]
+    assert weights[1] < 0.6 * weights[0] and report["bytes"] < full["bytes"]
+    for k, v in net.state_dict().items():  # the caller's net keeps its weights
+        torch.testing.assert_close(v, before[k], rtol=0, atol=0)
+    model = onnx.load(str(tmp_path / "h.onnx"))
+    casts = [n for n in model.graph.node if n.op_type == "Cast" and n.name.endswith(".cast")]
+    assert len(casts) == report["float16_tensors"]  # initializers and Constant nodes
+    # and the plan moves by no more than float16's rounding of the weights does
+    import onnxruntime as ort
+
+    demo = np.random.default_rng(3).integers(0, 256, (1, 3, 32, 32, 3), dtype=np.uint8)
+    obs = np.random.default_rng(4).integers(0, 256, (1, 32, 32, 3), dtype=np.uint8)
+    run = [
+        ort.InferenceSession(str(p), providers=["CPUExecutionProvider"]).run(
+            ["waypoints"], {"demo": demo, "obs": obs}
+        )[0]
+        for p in (path, tmp_path / "h.onnx")
+    ]
+    assert 0 < np.abs(run[0] - run[1]).max() < 1e-2

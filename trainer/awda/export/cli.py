@@ -12,12 +12,14 @@ def cmd_export(args: argparse.Namespace) -> int:
 
     try:
         if len(args.run) == 1:
-            report = export_run(args.run[0], args.out, args.checkpoint, args.weights)
+            report = export_run(
+                args.run[0], args.out, args.checkpoint, args.weights, args.half_weights
+            )
         elif args.out is None or args.checkpoint is not None:
             print("an ensemble (several --run) needs --out and takes no --checkpoint")
             return 2
         else:
-            report = export_ensemble(args.run, args.out, args.weights)
+            report = export_ensemble(args.run, args.out, args.weights, args.half_weights)
     except ExportCheckError as e:
         print(f"export check FAILED: {e}")
         return 1
@@ -48,5 +50,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         choices=WEIGHTS,
         default="auto",
         help="the averaged weights (auto: where the run kept them) or the optimiser's",
+    )
+    p.add_argument(
+        "--half-weights",
+        action="store_true",
+        help="weights stored as float16 (computed in float32): half the file",
     )
     p.set_defaults(func=cmd_export)

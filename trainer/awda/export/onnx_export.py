@@ -6,6 +6,7 @@ The graph takes exactly DESIGN.md's tensors: `demo` u8 [1, T, H, W, 3] and `obs`
 
 from __future__ import annotations
 
+import copy
 import json
 import warnings
 from collections.abc import Sequence
@@ -17,6 +18,7 @@ import onnx
 import torch
 from torch import nn
 
+from awda.export.half import round_to_half, store_half
 from awda.export.manifest import manifest_json
 from awda.link.manifest import ONNX_METADATA_KEY as METADATA_KEY
 from awda.model.net import WaypointNet
@@ -97,12 +99,14 @@ def export_onnx(
     path: str | Path,
     manifest: dict[str, Any],
     real_inputs: list[tuple[np.ndarray, np.ndarray]] | None = None,
+    half: bool = False,
 ) -> dict[str, Any]:
     """Write `path` (+ `<path>.manifest.json`), check it, and return a report dict.
 
     Several nets (one config) are exported as their mean (`EnsembleHead`).
     `real_inputs` are (demo u8 [1, T, H, W, 3], obs u8 [1, H, W, 3]) pairs from real data;
-    the check runs on them and on two random inputs.
+    the check runs on them and on two random inputs. `half`: the weights rounded to and
+    stored as float16 (`awda.export.half`; the nets passed in are not changed).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -111,6 +115,8 @@ def export_onnx(
         raise ValueError("an ensemble needs one or more nets of one model config")
     t, s = nets[0].cfg.frames, nets[0].cfg.image_size
     head = (TaskHead(nets[0]) if len(nets) == 1 else EnsembleHead(nets)).eval()
+    if half:
+        head = round_to_half(copy.deepcopy(head))
     demo, obs = (torch.from_numpy(a) for a in _random_inputs(t, s, 0))
     # The TorchScript-based exporter gives plain static-shape opset-17 graphs; tract loads
     # its output (DESIGN.md) and it needs no extra packages.
@@ -127,6 +133,7 @@ def export_onnx(
             do_constant_folding=True,
         )
     model = onnx.load(str(path))
+    halved = store_half(model) if half else 0
     text = manifest_json(manifest)
     del model.metadata_props[:]
     model.metadata_props.add(key=METADATA_KEY, value=text)
@@ -146,6 +153,7 @@ def export_onnx(
         "checked_inputs": len(checks),
         "real_inputs": len(real_inputs or []),
         "bytes": path.stat().st_size,
+        "float16_tensors": halved,
     }
 
 

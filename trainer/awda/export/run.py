@@ -76,27 +76,29 @@ def export_run(
     out: str | Path | None = None,
     checkpoint: str | Path | None = None,
     weights: str = "auto",
+    half: bool = False,
 ) -> dict[str, Any]:
     """Export head 0 of the run's newest (or the given) checkpoint; `weights` "auto" is
-    what the run chose for it (train/select.py), else its average where kept; returns
-    the report."""
+    what the run chose for it (train/select.py), else its average where kept; `half`:
+    float16 weights (`export_onnx`); returns the report."""
     cfg, state, net, weights = _load_run(run_dir, checkpoint, weights)
     real, camera = _real_inputs(cfg, 2)
     raw = "-raw" if weights == "raw" and "ema" in state else ""
-    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{raw}"
+    f16 = "-f16" if half else ""
+    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{raw}{f16}"
     out = Path(out) if out else Path(run_dir) / "export" / f"{model_id}.onnx"
-    report = export_onnx(net, out, _manifest(cfg, state, model_id, camera), real)
+    report = export_onnx(net, out, _manifest(cfg, state, model_id, camera), real, half)
     report["checkpoint"] = state["path"]
     return report
 
 
 def export_ensemble(
-    run_dirs: Sequence[str | Path], out: str | Path, weights: str = "auto"
+    run_dirs: Sequence[str | Path], out: str | Path, weights: str = "auto", half: bool = False
 ) -> dict[str, Any]:
     """Export the mean of several runs' plans (their newest checkpoints, each with the
     weights `weights` resolves to) as one model. The runs must share the model config
     (`export_onnx` checks) and the data's camera; the first run's data and real inputs
-    fill the manifest."""
+    fill the manifest. `half`: float16 weights (`export_onnx`)."""
     loaded = [_load_run(r, None, weights) for r in run_dirs]
     cfg, state = loaded[0][0], loaded[0][1]
     real, camera = _real_inputs(cfg, 2)
@@ -105,8 +107,8 @@ def export_ensemble(
             raise ValueError(f"{run}: its data's camera differs from {run_dirs[0]}'s")
     parts = [f"{s['config_hash']}-s{s['step']}-{w}" for _, s, _, w in loaded]
     digest = hashlib.sha256("+".join(parts).encode()).hexdigest()
-    model_id = f"awda-{cfg.preset}-ens{len(loaded)}-{digest[:8]}"
+    model_id = f"awda-{cfg.preset}-ens{len(loaded)}-{digest[:8]}" + ("-f16" if half else "")
     manifest = _manifest(cfg, {**state, "config_hash": digest}, model_id, camera)
-    report = export_onnx([n for _, _, n, _ in loaded], out, manifest, real)
+    report = export_onnx([n for _, _, n, _ in loaded], out, manifest, real, half)
     report["checkpoint"] = " + ".join(s["path"] for _, s, _, _ in loaded)
     return report

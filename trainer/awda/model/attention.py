@@ -25,8 +25,10 @@ def frame_causal_mask(frames: int, tokens_per_frame: int) -> torch.Tensor:
     """[N, N] additive mask: a token sees its own and earlier frames' tokens."""
     f = torch.arange(frames).repeat_interleave(tokens_per_frame)
     allowed = f.view(1, -1) <= f.view(-1, 1)
-    # A large finite value rather than -inf: no inf constants in the exported graph.
-    return torch.where(allowed, 0.0, -1e9)
+    # Large and finite rather than -inf: no inf constants in the exported graph; and one
+    # that float16 holds, so a half-weights export stores the mask in half too. A masked
+    # score's exp() is 0 in float32 either way (below exp(-104)).
+    return torch.where(allowed, 0.0, -3e4)
 
 
 def attend(
