@@ -16,7 +16,9 @@ def test_subcommands_are_registered() -> None:
     args = build_parser().parse_args(["export", "--run", "runs/x"])
     assert args.run == ["runs/x"]
     args = build_parser().parse_args(["export", "--run", "a", "--run", "b", "--out", "e.onnx"])
-    assert args.run == ["a", "b"]
+    assert args.run == ["a", "b"] and not args.half_weights
+    args = build_parser().parse_args(["export", "--run", "a", "--half-weights"])
+    assert args.half_weights
 
 
 def test_missing_data_is_generated_with_the_presets_data_preset(tmp_path, monkeypatch) -> None:
