@@ -63,6 +63,20 @@ impl Limits {
         }
     }
 
+    /// The move law of a straight-line move with `hand`: a carry slowed by
+    /// `grasp.carry_speed` gets its step cap raised by the same factor, so a long carry
+    /// is not cut short for going slowly (sweep's 40 cm carry timed out at 100 steps).
+    pub fn move_gains(&self, hand: Hand) -> MoveGains {
+        let full = self.action.max_component;
+        let speed = self.move_scale(hand).max_component;
+        let mut gains = self.motion;
+        if speed > 0.0 && speed < full {
+            let steps = f32::from(gains.max_steps) * full / speed;
+            gains.max_steps = steps.min(f32::from(u16::MAX)) as u16;
+        }
+        gains
+    }
+
     /// The gripper command for closed (true) or open.
     pub fn gripper_command(&self, close: bool) -> f32 {
         if close {
@@ -204,11 +218,13 @@ impl Active {
             want_depth,
         };
         match self {
-            Active::Move { mv, hand } => match mv.step(tcp, &lim.motion, &lim.move_scale(*hand)) {
-                MoveStep::Delta(d) => act(d, hand.closed(), false),
-                MoveStep::Reached => Outcome::Done { held: None },
-                MoveStep::TimedOut => Outcome::Aborted,
-            },
+            Active::Move { mv, hand } => {
+                match mv.step(tcp, &lim.move_gains(*hand), &lim.move_scale(*hand)) {
+                    MoveStep::Delta(d) => act(d, hand.closed(), false),
+                    MoveStep::Reached => Outcome::Done { held: None },
+                    MoveStep::TimedOut => Outcome::Aborted,
+                }
+            }
             Active::Grasp(g) => match g.step(tcp, gripper, fix, &lim.grasp_config()) {
                 GraspStep::Act {
                     delta,

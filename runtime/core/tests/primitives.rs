@@ -374,3 +374,23 @@ fn carry_runs_at_the_profile_carry_speed_and_free_moves_do_not() {
     assert!((largest(Transition::Move) - l.action.max_component).abs() < 1e-6);
     assert!((largest(Transition::MoveClosed) - l.action.max_component).abs() < 1e-6);
 }
+
+#[test]
+fn a_slowed_carry_gets_steps_in_proportion() {
+    use awda_core::primitive::{Active, Hand, Outcome};
+    use awda_core::Transition;
+    let mut l = limits();
+    l.grasp.carry_speed = 0.5;
+    assert_eq!(
+        l.move_gains(Hand::Holding).max_steps,
+        2 * l.motion.max_steps
+    );
+    assert_eq!(l.move_gains(Hand::Open).max_steps, l.motion.max_steps);
+    // held in place, a carry runs twice the move's step cap before it times out
+    let mut a = Active::start(Transition::Carry, [0.3, 0.7, 0.2]);
+    let stuck = [0.0, 0.7, 0.2];
+    for _ in 0..2 * l.motion.max_steps {
+        assert!(matches!(a.step(stuck, 0.5, None, &l), Outcome::Act { .. }));
+    }
+    assert_eq!(a.step(stuck, 0.5, None, &l), Outcome::Aborted);
+}
