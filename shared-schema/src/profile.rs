@@ -100,7 +100,8 @@ pub struct GraspGains {
     #[serde(default)]
     pub stall_steps: u16,
     /// Largest action component of a carry, in action units; 0 (the default): the
-    /// action's own `max_component`.
+    /// action's own `max_component`. A carry slowed by it gets the move's step cap
+    /// raised by the same factor.
     #[serde(default)]
     pub carry_speed: f32,
 }
