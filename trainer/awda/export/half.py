@@ -37,8 +37,8 @@ def fold_batchnorm(module: nn.Module) -> nn.Module:
 @torch.no_grad()
 def round_to_half(module: nn.Module) -> nn.Module:
     """Folds the batch norms (`fold_batchnorm`), then rounds every float parameter and
-    buffer of `module` to float16 precision, in place (values float16 cannot hold, beyond ±65504,
-    stay as they are)."""
+    buffer of `module` to float16 precision, in place (values float16 cannot hold,
+    beyond ±65504, stay as they are)."""
     fold_batchnorm(module.eval())
     for p in [*module.parameters(), *module.buffers()]:  # buffers: masks, position codes
         if p.is_floating_point():
