@@ -270,3 +270,25 @@ def test_head_coords_give_the_point_heads_the_pixel_and_still_export(tmp_path) -
     net = WaypointNet(replace(cfg, head_coords=True)).eval()
     manifest = _manifest(replace(cfg, head_coords=True), "coords")
     assert export_onnx(net, tmp_path / "coords.onnx", manifest)["max_abs_error"] < 1e-4
+
+
+def test_tool_depth_error_is_signed_and_zero_on_the_label() -> None:
+    """The offline depth figure: + when the tool is read too deep, 0 on the label itself."""
+    from awda.train.metrics import tool_depth_error
+    from awda.train.synthetic import CAMERA
+
+    tcp = torch.tensor([[[0.05, 0.7, 0.1], [-0.1, 0.6, 0.2]]])
+    camera = torch.from_numpy(CAMERA).unsqueeze(0)
+    batch = {"demo_tcp": tcp, "camera": camera}
+    points = project(tcp.double(), camera.double()).float()
+    o1 = torch.zeros(1, 1, 3)  # o1's point comes last and is not a demo frame
+    torch.testing.assert_close(
+        tool_depth_error(torch.cat((points, o1), 1), batch), torch.zeros(1, 2), atol=1e-6, rtol=0
+    )
+    points[..., 2] += 0.02
+    torch.testing.assert_close(
+        tool_depth_error(torch.cat((points, o1), 1), batch),
+        torch.full((1, 2), 0.02),
+        atol=1e-6,
+        rtol=0,
+    )

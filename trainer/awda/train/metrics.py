@@ -7,12 +7,20 @@ from pathlib import Path
 import torch
 
 from awda.model.net import WaypointNet, select_head
-from awda.model.waypoints import SETS, back_project
+from awda.model.waypoints import SETS, back_project, project
 from awda.train.config import LossConfig
 from awda.train.loss import batch_point_loss, to_robot_frame, waypoint_loss
 
 THRESHOLD = 0.1  # the attribute is on above this raw value
 WITHIN = 0.10  # metres
+
+
+def tool_depth_error(points: torch.Tensor, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    """Signed depth error (m, + = too deep) of the tool points read in the demo frames
+    [B, T]: w against the recorded tool centre point projected through the sample's M.
+    A crop's magnification once biased it by +3.8 cm (`augment.scale_depth`)."""
+    label = project(batch["demo_tcp"].float(), batch["camera"].float())[..., 2]
+    return points[:, : label.shape[1], 2].float() - label
 
 
 def predicted_interaction(points: torch.Tensor, before_on: bool = False) -> torch.Tensor:
@@ -48,7 +56,7 @@ def evaluate(
     was_training = model.training
     model.eval()
     losses, errors, errors_before, copied, point_err = [], [], [], [], []
-    grips, held, moved, scene, gates = [], [], [], [], []
+    grips, held, moved, scene, gates, depth = [], [], [], [], [], []
     for batch in loader:
         batch = {k: v.to(device) for k, v in batch.items()}
         out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0, everything=True)
@@ -56,6 +64,7 @@ def evaluate(
         if "points" in out:
             _, dist = batch_point_loss(out["points"], batch, loss_cfg)
             point_err.append(dist[:, :-1].flatten().cpu())  # the demo frames'
+            depth.append(tool_depth_error(out["points"], batch).flatten().cpu())
             t = batch["demo_attr"].shape[1]
             grips.append((out["points"][:, :t, 3] > 0).flatten().cpu())
             held.append((batch["demo_attr"][..., 0] > 0.5).flatten().cpu())
@@ -91,6 +100,7 @@ def evaluate(
         extra = {
             "demo_point_median_m": pe.median().item(),
             "demo_point_within_3cm": (pe < 0.03).float().mean().item(),
+            "demo_point_depth_bias_m": torch.cat(depth).mean().item(),
             # "object in gripper" per demo frame: hits among held frames, false alarms
             "demo_grip_recall": g[h].float().mean().item() if h.any() else float("nan"),
             "demo_grip_false": g[~h].float().mean().item() if (~h).any() else float("nan"),

@@ -53,7 +53,7 @@ def split_figures(model: Any, cfg: Any, split: str, pairs: int, mean_point: torc
     from awda.model.net import select_head
     from awda.model.waypoints import SETS
     from awda.train.loss import batch_point_loss, to_robot_frame
-    from awda.train.metrics import predicted_interaction
+    from awda.train.metrics import predicted_interaction, tool_depth_error
     from awda.train.samples import FixedPairs, open_stores
 
     store, demos = open_stores(cfg)
@@ -61,7 +61,7 @@ def split_figures(model: Any, cfg: Any, split: str, pairs: int, mean_point: torc
     if not len(ds):
         return {}
     loader = torch.utils.data.DataLoader(ds, batch_size=cfg.batch_size)
-    preds, gts, copies, cams, frame_err = [], [], [], [], []
+    preds, gts, copies, cams, frame_err, frame_dw = [], [], [], [], [], []
     for batch in loader:
         out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0, everything=True)
         plan = select_head(out["plan"], batch["head"])
@@ -74,6 +74,7 @@ def split_figures(model: Any, cfg: Any, split: str, pairs: int, mean_point: torc
         if "points" in out:
             _, dist = batch_point_loss(out["points"], batch, cfg.loss)
             frame_err.append(dist[:, :-1].flatten())
+            frame_dw.append(tool_depth_error(out["points"], batch).flatten())
     gt, cam, size = torch.cat(gts), torch.cat(cams), cfg.model.image_size
     figures = {
         "model": point_errors(torch.cat(preds), gt, cam, size),
@@ -82,8 +83,10 @@ def split_figures(model: Any, cfg: Any, split: str, pairs: int, mean_point: torc
         "ground truth": {"spread_cm": spread_cm(gt)},
     }
     if frame_err:
-        e = torch.cat(frame_err)
+        e, dw = torch.cat(frame_err), torch.cat(frame_dw)
         figures["model"]["demo_tool_point_median_cm"] = 100 * e.median().item()
+        figures["model"]["demo_tool_depth_median_cm"] = 100 * dw.abs().median().item()
+        figures["model"]["demo_tool_depth_bias_cm"] = 100 * dw.mean().item()
     figures["pairs"] = len(ds)
     return figures
 
@@ -187,7 +190,10 @@ def to_markdown(
             lines += [
                 "",
                 f"demo frames' tool point (read by the model): median error "
-                f"{fig['model']['demo_tool_point_median_cm']:.1f} cm",
+                f"{fig['model']['demo_tool_point_median_cm']:.1f} cm; its depth: median "
+                f"|error| {fig['model'].get('demo_tool_depth_median_cm', float('nan')):.1f} cm, "
+                f"mean {fig['model'].get('demo_tool_depth_bias_cm', float('nan')):+.1f} cm "
+                "(+ = too deep)",
             ]
         lines.append("")
     lines += ["![learning curve](learning_curve.png)", ""]
