@@ -244,34 +244,6 @@ def test_point_loss_supervises_every_attribute() -> None:
     assert point_loss(wrong, cam, tcp, start, labels, cfg)[0] > 0.05
 
 
-def test_head_coords_give_the_point_heads_the_pixel_and_still_export(tmp_path) -> None:
-    """`head_coords`: the tool and scene heads get (u, v) as two more input channels; on a
-    blank image the point heads' outputs then move with those channels (they cannot be
-    told apart by the image alone), and the graph still exports."""
-    from awda.export.onnx_export import export_onnx
-    from awda.model.demo_path import coord_maps
-
-    maps = coord_maps(2, 3)
-    torch.testing.assert_close(maps[0, :, 0, 0], torch.tensor([-2 / 3, 0.5]))  # top left
-    torch.testing.assert_close(maps[0, :, 1, 2], torch.tensor([2 / 3, -0.5]))  # bottom right
-    cfg = replace(CFG, displacement="moved")
-    plain = WaypointNet(cfg)
-    net = WaypointNet(replace(cfg, head_coords=True)).eval()
-    assert net.points.net[0].in_channels == plain.points.net[0].in_channels + 2
-    assert net.moved.net[0].in_channels == plain.moved.net[0].in_channels + 2
-    assert set(net.state_dict()) == set(plain.state_dict())  # the maps are not weights
-    demo, obs = torch.full((1, 4, 32, 32, 3), 0.5), torch.full((1, 32, 32, 3), 0.5)
-    out = net(demo, obs, everything=True)
-    net.points.coords.zero_()
-    net.moved.coords.zero_()
-    blind = net(demo, obs, everything=True)
-    assert (out["points"] - blind["points"]).abs().max() > 1e-4
-    assert (out["scene"] - blind["scene"]).abs().max() > 1e-4
-    net = WaypointNet(replace(cfg, head_coords=True)).eval()
-    manifest = _manifest(replace(cfg, head_coords=True), "coords")
-    assert export_onnx(net, tmp_path / "coords.onnx", manifest)["max_abs_error"] < 1e-4
-
-
 def test_tool_depth_error_is_signed_and_zero_on_the_label() -> None:
     """The offline depth figure: + when the tool is read too deep, 0 on the label itself."""
     from awda.train.metrics import tool_depth_error

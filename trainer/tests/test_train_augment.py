@@ -55,25 +55,3 @@ def test_colour_jitter_keeps_range_and_changes_colours() -> None:
     np.testing.assert_allclose(affine, np.eye(3), atol=1e-12)
     assert out.dtype == np.uint8 and out.shape == img.shape
     assert np.abs(out.astype(int) - img).mean() > 3
-
-
-def test_scale_depth_divides_w_by_the_crops_magnification_and_keeps_the_point() -> None:
-    """With `scale_depth` a crop that magnifies by s gives the same (u, v) and w / s, and
-    M'^-1 still takes (u, v, w / s) back to the same robot-frame point."""
-    cfg = AugmentConfig(translate=(0.0, 0.0))
-    a = crop_translate_flip(np.random.default_rng(4), cfg, False, False)
-    s = np.sqrt(a[0, 0] * a[1, 1])
-    assert s > 1.01  # this draw magnifies
-    point = np.array([0.08, 0.7, 0.05, 1.0])
-    plain, scaled = fold_into_camera(a, CAMERA) @ point, fold_into_camera(a, CAMERA, True) @ point
-    np.testing.assert_allclose(scaled[:2] / scaled[2], plain[:2] / plain[2])
-    np.testing.assert_allclose(scaled[2], plain[2] / s)
-    u, v, w = scaled[0] / scaled[2], scaled[1] / scaled[2], scaled[2]
-    back = np.linalg.inv(fold_into_camera(a, CAMERA, True)) @ np.array([u * w, v * w, w, 1.0])
-    np.testing.assert_allclose(back, point, atol=1e-12)
-    shift = crop_translate_flip(
-        np.random.default_rng(4), AugmentConfig(crop=(0.0, 0.0)), True, False
-    )
-    np.testing.assert_allclose(
-        fold_into_camera(shift, CAMERA, True), fold_into_camera(shift, CAMERA)
-    )

@@ -37,9 +37,6 @@ class ModelConfig:
     # "moved" only: a learnt gate (0..1) per move, so a move the heatmaps cannot see (an
     # invisible goal site) shrinks towards the demo's own path instead of adding noise.
     displacement_gate: bool = False
-    # demo_path only: the point heads (tool, object, goal) also see each cell's (u, v) as
-    # two input channels, so their depth outputs can depend on where in the image they are.
-    head_coords: bool = False
     # Fixed (not data-derived) so held-out tasks can never leak into them.
     mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])
     std: list[float] = field(default_factory=lambda: [0.229, 0.224, 0.225])

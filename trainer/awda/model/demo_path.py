@@ -30,40 +30,14 @@ def cell_centres(height: int, width: int) -> torch.Tensor:
     return torch.stack((uu.flatten(), vv.flatten()), 1)
 
 
-def coord_maps(height: int, width: int) -> torch.Tensor:
-    """[1, 2, h, w]: each cell's (u, v) as two image channels (CoordConv). A convolution
-    cannot tell where in the image it is; the depth of a point on the table is a function
-    of its pixel, so the depth maps get the pixel as an input."""
-    return cell_centres(height, width).T.reshape(1, 2, height, width)
-
-
-def with_coords(x: torch.Tensor, coords: torch.Tensor | None) -> torch.Tensor:
-    """x [N, C, h, w] -> [N, C + 2, h, w] with the coordinate channels (if any)."""
-    return x if coords is None else torch.cat((x, coords.expand(x.shape[0], -1, -1, -1)), 1)
-
-
-def _coords_buffer(module: nn.Module, coords: bool, height: int, width: int) -> None:
-    module.register_buffer(
-        "coords", coord_maps(height, width) if coords else None, persistent=False
-    )
-
-
 class FramePointHead(nn.Module):
     """Fine and coarse trunk maps of one frame -> (u, v, w, k attribute logits) of the tool
     (attribute 0 is "object in gripper")."""
 
-    def __init__(
-        self,
-        fine: int,
-        coarse: int,
-        height: int,
-        width: int,
-        attributes: int = 1,
-        coords: bool = False,
-    ):
+    def __init__(self, fine: int, coarse: int, height: int, width: int, attributes: int = 1):
         super().__init__()
         self.net = nn.Sequential(
-            nn.Conv2d(fine + coarse + 2 * coords, 64, 1),
+            nn.Conv2d(fine + coarse, 64, 1),
             nn.ReLU(inplace=True),
             nn.Conv2d(64, 32, 3, 1, 1),
             nn.ReLU(inplace=True),
@@ -72,12 +46,10 @@ class FramePointHead(nn.Module):
         self.up = nn.Upsample(size=(height, width), mode="nearest")
         self.register_buffer("grid", cell_centres(height, width), persistent=False)
         self.register_buffer("depth0", torch.zeros(()), persistent=True)
-        _coords_buffer(self, coords, height, width)
 
     def forward(self, fine: torch.Tensor, coarse: torch.Tensor) -> torch.Tensor:
         """fine [N, Cf, h, w], coarse [N, Cc, h', w'] -> [N, 3 + k]."""
-        x = with_coords(torch.cat((fine, self.up(coarse)), 1), self.coords)
-        out = self.net(x).float().flatten(2)  # [N, 2+k, hw]
+        out = self.net(torch.cat((fine, self.up(coarse)), 1)).float().flatten(2)  # [N, 2+k, hw]
         p = torch.softmax(out[:, 0], dim=1)
         uv = p @ self.grid
         w = (p * out[:, 1]).sum(1, keepdim=True) + self.depth0
@@ -100,17 +72,11 @@ class MovedHead(nn.Module):
     GATE_START = 2.0  # logit: the gate opens at 0.88, so training starts near the ungated
 
     def __init__(
-        self,
-        fine: int,
-        coarse: int,
-        height: int,
-        width: int,
-        gated: bool = False,
-        coords: bool = False,
+        self, fine: int, coarse: int, height: int, width: int, gated: bool = False
     ) -> None:
         super().__init__()
         self.net = nn.Sequential(
-            nn.Conv2d(3 * fine + 2 * coarse + 2 * coords, self.HIDDEN, 1),
+            nn.Conv2d(3 * fine + 2 * coarse, self.HIDDEN, 1),
             nn.ReLU(inplace=True),
             nn.Conv2d(self.HIDDEN, self.HIDDEN, 3, 1, 1),
             nn.ReLU(inplace=True),
@@ -119,7 +85,6 @@ class MovedHead(nn.Module):
         self.up = nn.Upsample(size=(height, width), mode="nearest")
         self.register_buffer("grid", cell_centres(height, width), persistent=False)
         self.register_buffer("depth0", torch.zeros(()), persistent=True)
-        _coords_buffer(self, coords, height, width)
         self.gate: nn.Linear | None = None
         if gated:  # the seed's stream is restored: every other module starts as before
             with torch.random.fork_rng(), torch.no_grad():
@@ -133,7 +98,6 @@ class MovedHead(nn.Module):
         """Maps of demo frame 0 (fine0 [N, Cf, h, w], coarse0 [N, Cc, h', w']) and of o1 ->
         (points [N, 4, 3], gate [N, 2] or None)."""
         x = torch.cat((fine0, self.up(coarse0), fine1, self.up(coarse1), fine1 - fine0), 1)
-        x = with_coords(x, self.coords)
         hidden = self.net[:-1](x)
         out = self.net[-1](hidden).float().flatten(2)  # [N, 8, hw]
         p = torch.softmax(out[:, : self.POINTS], dim=2)

@@ -4,9 +4,6 @@ Crop (resized back), translate and flips are all affine maps of the normalised i
 coordinates (u, v), so one 3x3 matrix A describes them: [u', v', 1] = A [u, v, 1]. The
 image is warped by A with one grid_sample, and M' = T(A) M, where T(A) acts on
 [u w, v w, w, 1] rows, so a robot-frame point projects through M' onto the same content.
-A crop also magnifies the image by s = sqrt|det A|: everything looks as if it were s times
-nearer. With `scale_depth` the depth label says so too (w' = w / s), so apparent size and
-depth agree in every training image as they do at run time.
 Colour jitter (hue, saturation, value) is one 3x3 colour matrix per clip.
 """
 
@@ -44,15 +41,10 @@ def crop_translate_flip(
     return flip @ shift @ crop
 
 
-def fold_into_camera(
-    affine: np.ndarray, camera: np.ndarray, scale_depth: bool = False
-) -> np.ndarray:
-    """M' such that M' p gives (A (u, v), w) for every p that M maps to (u, v, w); with
-    `scale_depth`, (A (u, v), w / s) for the magnification s = sqrt|det A|."""
+def fold_into_camera(affine: np.ndarray, camera: np.ndarray) -> np.ndarray:
+    """M' such that M' p gives (A (u, v), w) for every p that M maps to (u, v, w)."""
     t = np.eye(4)
     t[:2, :3] = affine[:2, :3]  # u' w = a00 (u w) + a01 (v w) + a02 w
-    if scale_depth:  # (u' w', v' w', w') = (u' w, v' w, w) / s
-        t[:3] /= math.sqrt(abs(np.linalg.det(affine[:2, :2])))
     return t @ camera
 
 

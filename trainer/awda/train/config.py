@@ -72,11 +72,6 @@ class AugmentConfig:
     # One crop/translate for the demo and o1 (colour stays separate): the demo-path
     # readout reads the demo's points in o1's image, so both must share one camera M.
     shared_geometry: bool = False
-    # A crop magnifies the image (1.0-1.17x here) while the depth label stayed the same, so
-    # the net learnt depth from apparent size at the average magnification and read
-    # un-augmented images 3.8 cm too deep (docs/BENCHMARKS.md, "depth and the crop"). True:
-    # the label is divided by the magnification (train/augment.py).
-    scale_depth: bool = False
 
 
 @dataclass

@@ -18,7 +18,7 @@ WITHIN = 0.10  # metres
 def tool_depth_error(points: torch.Tensor, batch: dict[str, torch.Tensor]) -> torch.Tensor:
     """Signed depth error (m, + = too deep) of the tool points read in the demo frames
     [B, T]: w against the recorded tool centre point projected through the sample's M.
-    A crop's magnification once biased it by +3.8 cm (`augment.scale_depth`)."""
+    The crop augmentation biases it by +3.8 cm (docs/BENCHMARKS.md, "the crop that biased it")."""
     label = project(batch["demo_tcp"].float(), batch["camera"].float())[..., 2]
     return points[:, : label.shape[1], 2].float() - label
 

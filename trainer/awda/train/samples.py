@@ -192,7 +192,7 @@ def _sample(
             fv,
             affine=shared if cfg.augment.shared_geometry else None,
         )
-        camera = fold_into_camera(affine, camera, cfg.augment.scale_depth)
+        camera = fold_into_camera(affine, camera)
     else:
         demo_frames = to_uint8(resize(to_float(demo.frames[idx]), m.image_size))
         obs = to_uint8(resize(to_float(target.frames[:1]), m.image_size))
