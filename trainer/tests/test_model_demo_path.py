@@ -264,3 +264,19 @@ def test_tool_depth_error_is_signed_and_zero_on_the_label() -> None:
         atol=1e-6,
         rtol=0,
     )
+
+
+def test_the_reports_depth_mean_is_signed() -> None:
+    """`point_errors`: points moved 3 cm deeper along their camera rays give a depth mean
+    of +3 cm and no image error."""
+    from awda.train.report import point_errors
+    from awda.train.synthetic import CAMERA
+
+    gt = torch.tensor([[0.05, 0.7, 0.1], [-0.1, 0.6, 0.2], [0.0, 0.8, 0.05]], dtype=torch.float64)
+    camera = torch.from_numpy(CAMERA).expand(3, 4, 4)
+    uvw = project(gt.unsqueeze(1), camera)
+    uvw[..., 2] += 0.03
+    deeper = back_project(uvw, camera)[:, 0]
+    out = point_errors(deeper, gt, camera, 96)
+    assert abs(out["depth_bias_cm"] - 3.0) < 1e-6 and out["image_px"] < 1e-6
+    assert abs(point_errors(gt, gt, camera, 96)["depth_bias_cm"]) < 1e-9

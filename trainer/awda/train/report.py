@@ -43,6 +43,8 @@ def point_errors(
     out |= {f"within_{int(w * 100)}cm": (err < w).float().mean().item() for w in WITHIN}
     out["image_px"] = px.median().item()
     out["depth_cm"] = 100 * (p[:, 2] - g[:, 2]).abs().median().item()
+    # signed: a plan that sits too near the camera as a whole shows here, not in the median
+    out["depth_bias_cm"] = 100 * (p[:, 2] - g[:, 2]).mean().item()
     out["spread_cm"] = spread_cm(pred)
     return out
 
@@ -163,6 +165,7 @@ FIELDS = [
     ("within_10cm", "within 10 cm", "{:.2f}"),
     ("image_px", "image (px)", "{:.1f}"),
     ("depth_cm", "depth (cm)", "{:.1f}"),
+    ("depth_bias_cm", "depth mean (cm, + too deep)", "{:+.1f}"),
     ("spread_cm", "spread (cm)", "{:.1f}"),
 ]
 
