@@ -42,9 +42,10 @@ def point_errors(
     out = {"median_cm": 100 * err.median().item()}
     out |= {f"within_{int(w * 100)}cm": (err < w).float().mean().item() for w in WITHIN}
     out["image_px"] = px.median().item()
-    out["depth_cm"] = 100 * (p[:, 2] - g[:, 2]).abs().median().item()
+    dw = p[:, 2] - g[:, 2]
+    out["depth_cm"] = 100 * dw.abs().median().item()
     # signed: a plan that sits too near the camera as a whole shows here, not in the median
-    out["depth_bias_cm"] = 100 * (p[:, 2] - g[:, 2]).mean().item()
+    out["depth_bias_cm"] = 100 * dw.mean().item()
     out["spread_cm"] = spread_cm(pred)
     return out
 
