@@ -195,8 +195,8 @@ def to_markdown(
                 "",
                 f"demo frames' tool point (read by the model): median error "
                 f"{fig['model']['demo_tool_point_median_cm']:.1f} cm; its depth: median "
-                f"|error| {fig['model'].get('demo_tool_depth_median_cm', float('nan')):.1f} cm, "
-                f"mean {fig['model'].get('demo_tool_depth_bias_cm', float('nan')):+.1f} cm "
+                f"|error| {fig['model']['demo_tool_depth_median_cm']:.1f} cm, "
+                f"mean {fig['model']['demo_tool_depth_bias_cm']:+.1f} cm "
                 "(+ = too deep)",
             ]
         lines.append("")
