@@ -6,11 +6,17 @@ import numpy as np
 import pytest
 
 from awda.data.rollout import run_expert
-from awda.families.metaworld.expert import HandlePullExpert, MetaWorldExpert, make_expert
+from awda.families.metaworld.expert import (
+    HandlePullExpert,
+    MetaWorldExpert,
+    SweepIntoExpert,
+    make_expert,
+)
 
 
 def test_make_expert_picks_ours_only_where_we_have_one() -> None:
     assert isinstance(make_expert("handle-pull-v3", "sawyer"), HandlePullExpert)
+    assert isinstance(make_expert("sweep-into-v3", "sawyer"), SweepIntoExpert)
     assert isinstance(make_expert("handle-pull-side-v3", "sawyer"), MetaWorldExpert)
 
 
@@ -33,3 +39,27 @@ def test_handle_pull_expert_lifts_the_bar_in_one_straight_stroke(scene, variatio
     rising = arr["tcp"][np.argmin(arr["tcp"][:, 2]) :]  # from the lowest point on
     assert np.ptp(rising[:, 1]) < 0.01
     assert np.all(arr["action"][:, 3] == 1.0)  # the hand stays closed
+
+
+@pytest.fixture(scope="module")
+def sweep_scene():
+    from awda.families.metaworld.scene import Scene
+
+    s = Scene("sweep-into-v3", image_size=64, depth_size=32, seed=0)
+    yield s
+    s.close()
+
+
+@pytest.mark.parametrize("variation", [500000006, 500000016])
+def test_sweep_into_expert_succeeds_where_the_library_policy_drags_the_cube_back(
+    sweep_scene, variation
+) -> None:
+    """In these two the cube starts near the hand: the library's policy lands its closed
+    fingers on the cube and drags it away from the hole (fails in 500 steps)."""
+    theirs = run_expert(sweep_scene, variation, MetaWorldExpert("sweep-into-v3"), 0)
+    ours = run_expert(sweep_scene, variation, SweepIntoExpert(), steps_after_success=0)
+    assert not theirs.arrays()["success"].any()
+    arr = ours.arrays()
+    assert arr["success"].any() and ours.num_states < 120
+    low = arr["tcp"][:, 2] < arr["tcp"][0, 2] - 0.04  # once the hand is well down
+    assert np.all(arr["action"][: np.argmax(low), 3] == -1.0)  # it went down open

@@ -60,9 +60,40 @@ class HandlePullExpert:
         return np.append(_toward(hand, target, gain), 1.0)  # the hand stays closed
 
 
-OWN_EXPERTS = {"handle-pull-v3": HandlePullExpert}
+class SweepIntoExpert:
+    """sweep-into: over the cube, down with the fingers open, then to the hole closing.
+
+    Meta-World's v3 policy turns towards the cube as soon as the hand is within 4 cm of it
+    in the plane and closes the fingers on the way down. Where the cube starts near the
+    hand (5 of the project's 50 held-out variations), the closed fingers land on the
+    cube's edge, press it down and drag it back, away from the hole. Ours centres over
+    the cube (1.2 cm) at a hover height with the fingers open, goes straight down, and
+    from there does what theirs does: to the goal with the fingers closing. Measured on
+    variations 500000000-299: 297 of 300 succeed (theirs 275); the three failures drop the
+    cube into the hole 6.6 cm from its centre, outside the 5 cm that counts as success.
+    Aiming the cube rather than the hand at the goal did worse (292 of 300).
+    """
+
+    name = "SweepIntoExpert"
+    GRASP = np.array([-0.005, 0.0, 0.01])  # the hand's target from the cube (theirs)
+    HOVER = 0.08  # above the grasp point, where the hand centres over the cube
+    CENTRED = 0.012  # in the plane: close enough to go straight down
+    NEAR = 0.04  # within this in the plane and in height: off to the goal (theirs)
+    GAIN = 25.0
+
+    def __call__(self, obs: np.ndarray, scene: Scene) -> np.ndarray:
+        hand, cube, goal = obs[:3], obs[4:7], obs[-3:]
+        grasp = cube + self.GRASP
+        off = np.linalg.norm(hand[:2] - grasp[:2])
+        if off <= self.NEAR and abs(hand[2] - grasp[2]) <= self.NEAR:
+            return np.append(_toward(hand, goal, self.GAIN), 0.7)
+        target = grasp if off <= self.CENTRED else grasp + [0.0, 0.0, self.HOVER]
+        return np.append(_toward(hand, target, self.GAIN), -1.0)
 
 
-def make_expert(task: str, robot: str) -> MetaWorldExpert | HandlePullExpert:
+OWN_EXPERTS = {"handle-pull-v3": HandlePullExpert, "sweep-into-v3": SweepIntoExpert}
+
+
+def make_expert(task: str, robot: str) -> MetaWorldExpert | HandlePullExpert | SweepIntoExpert:
     own = OWN_EXPERTS.get(task)
     return own() if own else MetaWorldExpert(task)
