@@ -62,4 +62,5 @@ def test_sweep_into_expert_succeeds_where_the_library_policy_drags_the_cube_back
     arr = ours.arrays()
     assert arr["success"].any() and ours.num_states < 120
     low = arr["tcp"][:, 2] < arr["tcp"][0, 2] - 0.04  # once the hand is well down
+    assert low.any()
     assert np.all(arr["action"][: np.argmax(low), 3] == -1.0)  # it went down open
