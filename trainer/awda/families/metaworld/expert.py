@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from awda.families.scene import Scene
+from awda.families.scene import Controller, Scene
 
 
 class MetaWorldExpert:
@@ -94,6 +94,6 @@ class SweepIntoExpert:
 OWN_EXPERTS = {"handle-pull-v3": HandlePullExpert, "sweep-into-v3": SweepIntoExpert}
 
 
-def make_expert(task: str, robot: str) -> MetaWorldExpert | HandlePullExpert | SweepIntoExpert:
+def make_expert(task: str, robot: str) -> Controller:
     own = OWN_EXPERTS.get(task)
     return own() if own else MetaWorldExpert(task)
