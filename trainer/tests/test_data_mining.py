@@ -155,3 +155,55 @@ def test_experts_push_with_the_hand_they_need(task: str, closed: bool) -> None:
     arr = _expert(task, 0)
     hand = mine_hand_closed(arr["action"])
     assert hand[20:].mean() > 0.9 if closed else hand.mean() < 0.1
+
+
+def _carried_path(n: int, start: int, rise: float, shift: float) -> tuple[np.ndarray, np.ndarray]:
+    """Object and tool paths [n, 3]: the object moves with the tool from `start` on, to
+    `rise` up and `shift` across by the end."""
+    f = np.clip((np.arange(n) - start) / max(n - start - 1, 1), 0.0, 1.0)[:, None]
+    obj = np.array([0.0, 0.6, 0.02]) + f * np.array([shift, 0.0, rise])
+    return obj, obj + np.array([0.0, 0.0, 0.01])
+
+
+def test_an_object_carried_at_the_empty_opening_is_labelled_from_its_path() -> None:
+    s, a = sequence(10, 13, 0.295, 40)  # the peg: held at the closed-on-nothing opening
+    assert not mine_object_in_gripper(s, a).any()
+    obj, tcp = _carried_path(s.size, 25, rise=0.10, shift=0.20)
+    attr = mine_object_in_gripper(s, a, obj=obj, tcp=tcp)
+    on = np.flatnonzero(attr)
+    assert on.size > 20 and 10 <= on[0] <= 10 + 13 + 4 + 6
+    # lifted straight up (a handle, a lever) or pushed along the table: not held
+    for rise, shift in ((0.10, 0.0), (0.0, 0.20)):
+        obj, tcp = _carried_path(s.size, 25, rise=rise, shift=shift)
+        assert not mine_object_in_gripper(s, a, obj=obj, tcp=tcp).any(), (rise, shift)
+    # an object that moves on its own, away from the tool, is not held either
+    obj, _ = _carried_path(s.size, 25, rise=0.10, shift=0.20)
+    assert not mine_object_in_gripper(s, a, obj=obj, tcp=obj + 0.1).any()
+
+
+def test_the_path_is_not_asked_where_the_opening_shows_a_hold() -> None:
+    s, a = sequence(10, 15, 0.40, 30, n_release=10)
+    obj, tcp = _carried_path(s.size, 5, rise=0.10, shift=0.20)  # "carried" from step 5
+    np.testing.assert_array_equal(
+        mine_object_in_gripper(s, a, obj=obj, tcp=tcp), mine_object_in_gripper(s, a)
+    )
+
+
+def test_peg_insert_side_expert_grasp_is_labelled() -> None:
+    """The peg reads as nothing in the opening; its path shows it carried."""
+    from awda.data import rollout
+    from awda.families.metaworld.scene import Scene
+
+    policy = "peg-insert-side-v3"
+    with Scene(policy, image_size=32, depth_size=0) as scene:
+        from awda.families.metaworld.expert import make_expert
+
+        rec = rollout.run_expert(scene, 500000000, make_expert(policy, "sawyer"), 5)
+    arr = rec.arrays()
+    assert arr["success"][-1]
+    assert not mine_object_in_gripper(arr["gripper"], arr["action"]).any()
+    attr = mine_object_in_gripper(arr["gripper"], arr["action"], obj=arr["object"], tcp=arr["tcp"])
+    on = np.flatnonzero(attr)
+    assert on.size > 10
+    # on from where the jaws closed on the peg, on the table, not in the air
+    assert arr["tcp"][on[0], 2] < 0.06

@@ -121,3 +121,16 @@ def test_store_refuses_a_leaked_heldout_task(tmp_path: Path) -> None:
     save_trajectory(make_traj("button-press-v3", 2, split="train"), tmp_path)
     with pytest.raises(SplitViolation, match="button-press-v3"):
         TrajectoryStore(tmp_path)
+
+
+def test_the_object_path_is_stored_and_files_without_it_still_load(tmp_path: Path) -> None:
+    t = make_traj()
+    assert "object" not in t.arrays()  # files from before the array
+    u = load_trajectory(save_trajectory(t, tmp_path))
+    assert u.object is None
+    t.object = np.arange(36, dtype=np.float32).reshape(12, 3)
+    u = load_trajectory(save_trajectory(t, tmp_path))
+    np.testing.assert_array_equal(u.object, t.object)
+    t.object = np.zeros((11, 3), np.float32)  # one row short of the steps
+    with pytest.raises(ValueError, match="object"):
+        t.validate()

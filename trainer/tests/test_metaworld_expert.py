@@ -7,6 +7,7 @@ import pytest
 
 from awda.data.rollout import run_expert
 from awda.families.metaworld.expert import (
+    BoxCloseExpert,
     HandlePullExpert,
     MetaWorldExpert,
     SweepIntoExpert,
@@ -17,6 +18,7 @@ from awda.families.metaworld.expert import (
 def test_make_expert_picks_ours_only_where_we_have_one() -> None:
     assert isinstance(make_expert("handle-pull-v3", "sawyer"), HandlePullExpert)
     assert isinstance(make_expert("sweep-into-v3", "sawyer"), SweepIntoExpert)
+    assert isinstance(make_expert("box-close-v3", "sawyer"), BoxCloseExpert)
     assert isinstance(make_expert("handle-pull-side-v3", "sawyer"), MetaWorldExpert)
 
 
@@ -64,3 +66,26 @@ def test_sweep_into_expert_succeeds_where_the_library_policy_drags_the_cube_back
     low = arr["tcp"][:, 2] < arr["tcp"][0, 2] - 0.04  # once the hand is well down
     assert low.any()
     assert np.all(arr["action"][: np.argmax(low), 3] == -1.0)  # it went down open
+
+
+@pytest.fixture(scope="module")
+def box_scene():
+    from awda.families.metaworld.scene import Scene
+
+    s = Scene("box-close-v3", image_size=64, depth_size=32, seed=0)
+    yield s
+    s.close()
+
+
+@pytest.mark.parametrize("variation", [500000001, 500000003])
+def test_box_close_expert_closes_where_the_library_policy_chases_the_lid(
+    box_scene, variation
+) -> None:
+    """Here the library's policy takes the lid off centre and then chases it with the
+    hand to the workspace's edge (no success in 500 steps); ours carries the lid."""
+    theirs = run_expert(box_scene, variation, MetaWorldExpert("box-close-v3"), 0)
+    ours = run_expert(box_scene, variation, BoxCloseExpert(), steps_after_success=0)
+    assert not theirs.arrays()["success"].any()
+    arr = ours.arrays()
+    assert arr["success"].any() and ours.num_states < 250
+    assert arr["tcp"][:, 0].max() < 0.2  # never off towards the edge

@@ -12,7 +12,7 @@ use crate::motion::move_delta;
 use crate::plan::{prepare_plan, PlanError, PreparedPlan};
 use crate::primitive::{Active, Hand, Limits, Outcome};
 use crate::safety::{finite3, hold, sanitise, Watchdog};
-use crate::table::TransitionTable;
+use crate::table::{Transition, TransitionTable};
 use awda_schema::message::{Command, EpisodeSummary, PlanReport, State};
 use awda_schema::{HoldReason, Intrinsics, Plan, Primitive, Status, Vec3};
 use heapless::Vec;
@@ -159,10 +159,7 @@ impl Executor {
             plan: prepared.plan.clone(),
             clamped: prepared.clamped,
         };
-        self.active = Some(Active::start(
-            prepared.transitions[0],
-            prepared.plan.waypoints[0].position,
-        ));
+        self.active = Some(start_at(&prepared, 0, &self.lim));
         self.index = 0;
         self.settles = false;
         self.plan = Some(prepared);
@@ -191,7 +188,7 @@ impl Executor {
         for (a, b) in ours.iter_mut().zip(&recorded.waypoints) {
             a.position = b.position;
         }
-        self.active = Some(Active::start(prepared.transitions[0], ours[0].position));
+        self.active = Some(start_at(prepared, 0, &self.lim));
         true
     }
 
@@ -484,7 +481,7 @@ impl Executor {
             return false;
         }
         self.retries += 1;
-        let z = plan.plan.waypoints[at].position[2];
+        let z = plan.grasp_points[at][2];
         self.index = at;
         self.active = Some(Active::Grasp(Grasp::new([tcp[0], tcp[1], z])));
         self.event(ExecutorEvent::GraspRetry(at as u8));
@@ -494,10 +491,12 @@ impl Executor {
     /// Moves on to the next waypoint, or to plan complete.
     fn advance(&mut self) {
         self.index += 1;
-        self.active = self.plan.as_ref().and_then(|p| {
-            let t = *p.transitions.get(self.index)?;
-            Some(Active::start(t, p.plan.waypoints[self.index].position))
-        });
+        let i = self.index;
+        self.active = self
+            .plan
+            .as_ref()
+            .filter(|p| i < p.transitions.len())
+            .map(|p| start_at(p, i, &self.lim));
     }
 
     fn hold(&mut self, reason: HoldReason, want_depth: bool) -> Command {
@@ -531,4 +530,14 @@ impl Executor {
         // Dropping an event past the capacity loses a log line, never a command.
         let _ = self.events.push(e);
     }
+}
+
+/// The primitive that reaches waypoint `i` of `plan` (`i` < its transitions' count).
+fn start_at(plan: &PreparedPlan, i: usize, lim: &Limits) -> Active {
+    let (t, next) = (plan.transitions[i], plan.transitions.get(i + 1).copied());
+    let target = match t {
+        Transition::Grasp => plan.grasp_points[i],
+        _ => plan.plan.waypoints[i].position,
+    };
+    Active::start(t, target, next, lim)
 }

@@ -6,7 +6,7 @@ use crate::safety::clamp_point;
 use crate::table::{Transition, TransitionTable};
 use awda_schema::limits::MAX_PLAN_WAYPOINTS;
 use awda_schema::profile::Workspace;
-use awda_schema::{AttributeMask, Plan, Waypoint};
+use awda_schema::{AttributeMask, Plan, Vec3, Waypoint};
 use heapless::Vec;
 
 /// Why a plan was refused.
@@ -99,6 +99,27 @@ pub struct PreparedPlan {
     pub clamped: u16,
     /// Bit `i`: waypoint `i` was raised because a grasp follows it.
     pub raised: u16,
+    /// Where the object of each waypoint's grasp is expected (the waypoint as planned,
+    /// not raised, where no grasp reaches it); see [`grasp_point`].
+    pub grasp_points: Vec<Vec3, MAX_PLAN_WAYPOINTS>,
+}
+
+/// Where a grasp that reaches waypoint `to` from waypoint `from` expects its object: in
+/// x, y the middle of the segment, at the height of its lower end.
+///
+/// Plans are trained, and the oracle fitted, as polylines along which each attribute is
+/// interpolated, so "object in gripper" turns on (crosses the threshold) half way along
+/// the segment into the grasp's waypoint, not at it. Measured on oracle plans of 14
+/// training tasks (docs/BENCHMARKS.md, session 28): the segment's middle lies 0.3-5.2 cm
+/// (median over tasks 0.95) in the plane from where the expert's hold began, the waypoint
+/// 0.2-9.7 cm (2.3). The lower end's height is the guess for a blind descent; with depth
+/// the localiser gives the object's height.
+pub fn grasp_point(from: Vec3, to: Vec3) -> Vec3 {
+    [
+        0.5 * (from[0] + to[0]),
+        0.5 * (from[1] + to[1]),
+        from[2].min(to[2]),
+    ]
 }
 
 /// Chooses each waypoint's transition (the robot starts with every attribute off),
@@ -125,12 +146,18 @@ pub fn prepare_plan(
         transitions: Vec::new(),
         clamped: 0,
         raised: 0,
+        grasp_points: Vec::new(),
     };
     let mut before = AttributeMask(0);
     for (i, w) in plan.waypoints.iter().enumerate() {
         let t = table.lookup(before, w.attributes);
         // same capacity as the plan's waypoints
         let _ = out.transitions.push(t);
+        let object = match (t, i.checked_sub(1)) {
+            (Transition::Grasp, Some(j)) => grasp_point(plan.waypoints[j].position, w.position),
+            _ => w.position,
+        };
+        let _ = out.grasp_points.push(clamp_point(object, workspace).0);
         // METHOD.md: the hand must arrive above the object; the authors raised only
         // the first grasp's predecessor, here every grasp's is raised.
         if t == Transition::Grasp && i > 0 && out.raised & (1 << (i - 1)) == 0 {

@@ -77,6 +77,17 @@ impl Limits {
         gains
     }
 
+    /// The move law of a carry through its waypoint into a release on the move: the
+    /// action's own speed limit, and a gain at which that speed still holds at the
+    /// tolerance (`max_component / tolerance`), so the hand arrives at speed.
+    pub fn through_move(&self) -> (MoveGains, ActionScale) {
+        let mut gains = self.motion;
+        if gains.tolerance > 0.0 {
+            gains.gain = gains.gain.max(self.action.max_component / gains.tolerance);
+        }
+        (gains, self.action)
+    }
+
     /// The gripper command for closed (true) or open.
     pub fn gripper_command(&self, close: bool) -> f32 {
         if close {
@@ -113,6 +124,9 @@ pub enum Active {
         mv: MoveTo,
         /// The hand while moving.
         hand: Hand,
+        /// A carry into a release on the move: at full speed through its waypoint
+        /// (see [`Active::start`]).
+        through: bool,
     },
     /// Grasp.
     Grasp(Grasp),
@@ -140,20 +154,30 @@ pub enum Outcome {
 }
 
 impl Active {
-    /// Starts the primitive of `t` towards `target`.
-    pub fn start(t: Transition, target: Vec3) -> Self {
+    /// Starts the primitive of `t` towards `target`; `next` is the transition after it.
+    ///
+    /// A carry followed by a release on the move (`gripper.release_on_the_move`) goes
+    /// through its waypoint at full speed instead of slowing down into it, so the object
+    /// leaves the hand moving, as the experts let it go: sweep's puck, released at rest
+    /// 10 cm before the goal, stopped short of it (docs/BENCHMARKS.md, session 28).
+    pub fn start(t: Transition, target: Vec3, next: Option<Transition>, lim: &Limits) -> Self {
+        let mv = MoveTo::new(target);
         match t {
             Transition::Move => Active::Move {
-                mv: MoveTo::new(target),
+                mv,
                 hand: Hand::Open,
+                through: false,
             },
             Transition::MoveClosed => Active::Move {
-                mv: MoveTo::new(target),
+                mv,
                 hand: Hand::Closed,
+                through: false,
             },
             Transition::Carry => Active::Move {
-                mv: MoveTo::new(target),
+                mv,
                 hand: Hand::Holding,
+                through: lim.gripper.release_on_the_move
+                    && next == Some(Transition::ReleaseThenMove),
             },
             Transition::Grasp => Active::Grasp(Grasp::new(target)),
             Transition::ReleaseThenMove => Active::Release(ReleaseThenMove::new(target)),
@@ -218,8 +242,13 @@ impl Active {
             want_depth,
         };
         match self {
-            Active::Move { mv, hand } => {
-                match mv.step(tcp, &lim.move_gains(*hand), &lim.move_scale(*hand)) {
+            Active::Move { mv, hand, through } => {
+                let (gains, scale) = if *through {
+                    lim.through_move()
+                } else {
+                    (lim.move_gains(*hand), lim.move_scale(*hand))
+                };
+                match mv.step(tcp, &gains, &scale) {
                     MoveStep::Delta(d) => act(d, hand.closed(), false),
                     MoveStep::Reached => Outcome::Done { held: None },
                     MoveStep::TimedOut => Outcome::Aborted,

@@ -487,11 +487,23 @@ fn drop_during_carry(after: usize) -> impl FnMut(&mut SimRobot, &Command) {
     }
 }
 
+/// `pick_and_place` holding on at the end: its carries run at the profile's carry speed
+/// (a carry into a release on the move runs at full speed, so a slip there is noticed
+/// further on, and the retry centres further from the dropped block).
+fn pick_and_hold() -> Plan {
+    plan(&[
+        ([0.0, 0.7, 0.05], 0),
+        ([0.0, 0.7, 0.02], 1),
+        (GOAL, 1),
+        ([0.15, 0.8, 0.25], 1),
+    ])
+}
+
 #[test]
 fn an_object_that_slips_during_the_carry_is_grasped_again() {
     let mut exec = executor_with_retries(RETRIES);
     exec.start_episode(8, profile().eye_in_hand.intrinsics);
-    exec.set_plan(&pick_and_place()).unwrap();
+    exec.set_plan(&pick_and_hold()).unwrap();
     let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
     let cmds = run_with(&mut exec, &mut robot, 500, drop_during_carry(5));
     let s = exec.summary(true);
@@ -623,4 +635,27 @@ fn a_recorded_plans_positions_are_adopted_only_before_the_first_waypoint() {
         robot.tcp
     );
     assert!(!exec.adopt_positions(&moved), "the plan has started");
+}
+
+#[test]
+fn a_grasp_expects_its_object_half_way_along_the_segment_into_it() {
+    use awda_core::plan::prepare_plan;
+    use awda_core::TransitionTable;
+    let p = plan(&[
+        ([0.0, 0.7, 0.05], 1), // a first grasp: its object at the waypoint
+        ([0.1, 0.8, 0.2], 0),
+        ([0.3, 0.6, 0.1], 1), // grasp from waypoint 1: half way, at the lower end
+    ]);
+    let ws = profile().workspace;
+    let prepared = prepare_plan(&p, &TransitionTable::object_in_gripper(1, 0), 0.15, &ws).unwrap();
+    let points = &prepared.grasp_points;
+    assert_eq!(points.len(), 3);
+    assert_eq!(points[0], [0.0, 0.7, 0.05]);
+    assert_eq!(
+        points[1],
+        [0.1, 0.8, 0.2],
+        "not a grasp: the waypoint as planned"
+    );
+    // from the waypoint as the plan gave it, not as raised for the approach
+    assert!(dist(points[2], [0.2, 0.7, 0.1]) < 1e-6, "{:?}", points[2]);
 }

@@ -342,7 +342,7 @@ fn release_on_the_move_opens_while_moving() {
     let first = |on_the_move: bool| {
         let mut l = limits();
         l.gripper.release_on_the_move = on_the_move;
-        let mut a = Active::start(Transition::ReleaseThenMove, target);
+        let mut a = Active::start(Transition::ReleaseThenMove, target, None, &l);
         match a.step(tcp, 0.5, None, &l) {
             Outcome::Act { action, .. } => action,
             other => panic!("{other:?}"),
@@ -364,7 +364,7 @@ fn carry_runs_at_the_profile_carry_speed_and_free_moves_do_not() {
     let mut l = limits();
     l.grasp.carry_speed = 0.3;
     let largest = |t: Transition| {
-        let mut a = Active::start(t, [0.3, 0.7, 0.2]);
+        let mut a = Active::start(t, [0.3, 0.7, 0.2], None, &l);
         match a.step([0.0, 0.7, 0.2], 0.5, None, &l) {
             Outcome::Act { action, .. } => action.delta.iter().fold(0.0f32, |m, x| m.max(x.abs())),
             other => panic!("{other:?}"),
@@ -387,10 +387,36 @@ fn a_slowed_carry_gets_steps_in_proportion() {
     );
     assert_eq!(l.move_gains(Hand::Open).max_steps, l.motion.max_steps);
     // held in place, a carry runs twice the move's step cap before it times out
-    let mut a = Active::start(Transition::Carry, [0.3, 0.7, 0.2]);
+    let mut a = Active::start(Transition::Carry, [0.3, 0.7, 0.2], None, &l);
     let stuck = [0.0, 0.7, 0.2];
     for _ in 0..2 * l.motion.max_steps {
         assert!(matches!(a.step(stuck, 0.5, None, &l), Outcome::Act { .. }));
     }
     assert_eq!(a.step(stuck, 0.5, None, &l), Outcome::Aborted);
+}
+
+#[test]
+fn a_carry_into_a_release_on_the_move_arrives_at_speed() {
+    use awda_core::primitive::{Active, Outcome};
+    use awda_core::Transition;
+    let mut l = limits();
+    l.grasp.carry_speed = 0.5;
+    let target = [0.3, 0.7, 0.2];
+    // the largest action component 1.5 tolerances before the waypoint
+    let near = [target[0] - 1.5 * l.motion.tolerance, target[1], target[2]];
+    let speed = |next: Option<Transition>, on_the_move: bool| {
+        let mut l = l;
+        l.gripper.release_on_the_move = on_the_move;
+        let mut a = Active::start(Transition::Carry, target, next, &l);
+        match a.step(near, 0.5, None, &l) {
+            Outcome::Act { action, .. } => action.delta.iter().fold(0.0f32, |m, x| m.max(x.abs())),
+            other => panic!("{other:?}"),
+        }
+    };
+    let release = Some(Transition::ReleaseThenMove);
+    assert!((speed(release, true) - l.action.max_component).abs() < 1e-5);
+    // a plain carry slows down into its waypoint, and so does one before a release in place
+    let slowed = l.motion.gain * 1.5 * l.motion.tolerance;
+    assert!((speed(Some(Transition::Carry), true) - slowed).abs() < 1e-5);
+    assert!((speed(release, false) - slowed).abs() < 1e-5);
 }

@@ -187,7 +187,9 @@ def trajectory_from_rollout(
         return None
     arrays = rec.arrays()
     if job.origin == "expert":
-        attr = mine_executor_attributes(arrays["gripper"], arrays["action"], cfg.mining)
+        attr = mine_executor_attributes(
+            arrays["gripper"], arrays["action"], cfg.mining, arrays["object"], arrays["tcp"]
+        )
     else:  # TS never grasps and never closes the hand
         attr = np.zeros((rec.num_states, len(ATTRIBUTE_NAMES)), np.uint8)
     steps = rollout.frame_schedule(rec.num_states, cfg.max_frames)

@@ -1,4 +1,5 @@
-"""Attribute mining from gripper opening and commands only.
+"""Attribute mining from gripper opening and commands, and where the opening cannot tell,
+from the object's path.
 
 "object in gripper" (METHOD.md):
 
@@ -9,6 +10,15 @@ jaws have stopped closing; the third rejects jaws that stopped because they met 
 other. g is smoothed with a forward box filter (width `window`, kept where the sum is
 >= `min_hits`); the grasp onset is the first kept step + `onset_delay`, and the
 attribute is 1 from the onset on wherever c_t holds.
+
+Jaws closed on a thin object (peg-insert-side's peg: 0.293-0.308; box-close's lid
+handle) read as closed on nothing (<= 0.297). So when the opening finds no hold at all,
+and the recorded object path is given, a closed stretch that carries the object (it
+rises `carry_rise` and moves `carry_shift` in the plane from where it was when the hand
+closed, within `carry_reach` of the tool) counts as a hold, the third term dropped.
+Pushing moves the object without lifting it, a pulled handle rises without moving in
+the plane, and a lever pushed up stays 4.4 cm or more from the tool, so none counts:
+over three variations of each training task only peg-insert-side and box-close change.
 
 "hand closed" is c_t itself: Meta-World's experts push, pull and press with the hand
 closed in some tasks and open in others (docs/BENCHMARKS.md, "The hand during free
@@ -37,17 +47,56 @@ class MiningParams:
     window: int = 6
     min_hits: int = 4
     onset_delay: int = 4
+    carry_rise: float = 0.02  # m above the object's start
+    carry_shift: float = 0.03  # m in the plane from its start
+    carry_reach: float = 0.035  # m from the tool centre point (a lever pushed up: 0.044)
+
+
+def _carrying_stretches(
+    closing: np.ndarray, obj: np.ndarray, tcp: np.ndarray, params: MiningParams
+) -> np.ndarray:
+    """bool [S]: inside a closed stretch during which the object is carried, measured
+    from where it was when the stretch began (the reset's own observation skipped: in
+    some tasks it is stale, box-close's lid 8 cm above where it lies)."""
+    if not closing.any():
+        return closing
+    stretch = np.cumsum(np.diff(closing.astype(np.int64), prepend=0) == 1) * closing
+    first = np.maximum(np.flatnonzero(np.diff(stretch, prepend=0) > 0), 1)
+    start = obj[first[np.maximum(stretch - 1, 0)]]  # [S, 3]: its stretch's start
+    carried = (
+        closing
+        & (obj[:, 2] - start[:, 2] > params.carry_rise)
+        & (np.linalg.norm(obj[:, :2] - start[:, :2], axis=1) > params.carry_shift)
+        & (np.linalg.norm(obj - tcp, axis=1) < params.carry_reach)
+    )
+    ids = np.unique(stretch[carried])
+    return np.isin(stretch, ids[ids > 0])
 
 
 def mine_object_in_gripper(
-    gripper: np.ndarray, action: np.ndarray, params: MiningParams = MiningParams()
+    gripper: np.ndarray,
+    action: np.ndarray,
+    params: MiningParams = MiningParams(),
+    obj: np.ndarray | None = None,
+    tcp: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Per-step "object in gripper" (uint8 [S]) from opening s [S] and actions [S, 4]."""
+    """Per-step "object in gripper" (uint8 [S]) from opening s [S] and actions [S, 4];
+    `obj` and `tcp` [S, 3] (the object's and the tool's path) where recorded."""
     s = np.asarray(gripper, dtype=np.float64)
     n = s.shape[0]
     closing = np.asarray(action, dtype=np.float64)[:, 3] >= params.close_cmd
     ahead = s[np.minimum(np.arange(n) + params.lookahead, n - 1)]  # clamp at the end
-    g = closing & (ahead - s > params.delta) & (s > params.closed_on_nothing)
+    stopped = closing & (ahead - s > params.delta)
+    attr = _onset_on(stopped & (s > params.closed_on_nothing), closing, params)
+    if attr.any() or obj is None or tcp is None:
+        return attr
+    obj, tcp = np.asarray(obj, np.float64), np.asarray(tcp, np.float64)
+    return _onset_on(stopped & _carrying_stretches(closing, obj, tcp, params), closing, params)
+
+
+def _onset_on(g: np.ndarray, closing: np.ndarray, params: MiningParams) -> np.ndarray:
+    """The attribute from per-step hits g: smoothed, onset found, on wherever closed."""
+    n = g.shape[0]
     hits = np.convolve(g.astype(np.int64), np.ones(params.window, np.int64))[params.window - 1 :]
     # hits[t] = sum of g[t : t + window]
     kept = np.flatnonzero(hits >= params.min_hits)
@@ -64,8 +113,12 @@ def mine_hand_closed(action: np.ndarray, params: MiningParams = MiningParams()) 
 
 
 def mine_executor_attributes(
-    gripper: np.ndarray, action: np.ndarray, params: MiningParams = MiningParams()
+    gripper: np.ndarray,
+    action: np.ndarray,
+    params: MiningParams = MiningParams(),
+    obj: np.ndarray | None = None,
+    tcp: np.ndarray | None = None,
 ) -> np.ndarray:
     """uint8 [S, 2]: the `EXECUTOR_ATTRIBUTES` columns."""
-    grasp = mine_object_in_gripper(gripper, action, params)
+    grasp = mine_object_in_gripper(gripper, action, params, obj, tcp)
     return np.stack((grasp, mine_hand_closed(action, params)), 1)

@@ -1,7 +1,8 @@
 """Recompute mined attributes of stored trajectories in place (no re-simulation).
 
-Mining reads only the stored gripper opening and commands, so a changed threshold, or a
-file from before the second attribute, needs no new rollouts; each changed file is
+Mining reads only stored arrays (the opening, the commands, and where the file has it
+the object's path), so a changed threshold, or a file from before the second attribute,
+needs no new rollouts; each changed file is
 rewritten atomically with a fresh checksum. TS trajectories never grasp (their
 "object in gripper" stays 0) and never close the hand.
 """
@@ -25,7 +26,7 @@ def remine(root: str | Path, params: MiningParams) -> tuple[int, int]:
     for entry in store.entries():
         traj = store.load(entry)
         seen += 1
-        attr = mine_executor_attributes(traj.gripper, traj.action, params)
+        attr = mine_executor_attributes(traj.gripper, traj.action, params, traj.object, traj.tcp)
         if entry.origin != "expert":
             attr[:, 0] = 0
         if np.array_equal(attr, traj.attributes) and traj.attribute_names == ATTRIBUTE_NAMES:

@@ -25,6 +25,7 @@ class Recording:
     tcp: list[np.ndarray] = field(default_factory=list)
     hand: list[np.ndarray] = field(default_factory=list)
     gripper: list[float] = field(default_factory=list)
+    object: list[np.ndarray] = field(default_factory=list)  # the task's object (mining)
     action: list[np.ndarray] = field(default_factory=list)
     success: list[bool] = field(default_factory=list)
     physics: list[PhysicsState] = field(default_factory=list)
@@ -32,7 +33,9 @@ class Recording:
     def record_state(self, scene: Scene, obs: np.ndarray, success: bool) -> None:
         self.tcp.append(scene.tcp())
         self.hand.append(scene.hand())
-        self.gripper.append(scene.observed(obs).gripper)
+        seen = scene.observed(obs)
+        self.gripper.append(seen.gripper)
+        self.object.append(seen.object)
         self.success.append(bool(success))
         self.physics.append(scene.physics_state())
 
@@ -41,7 +44,7 @@ class Recording:
         return len(self.tcp)
 
     def truncate(self, num_states: int) -> None:
-        for name in ("tcp", "hand", "gripper", "success", "physics"):
+        for name in ("tcp", "hand", "gripper", "object", "success", "physics"):
             del getattr(self, name)[num_states:]
         del self.action[num_states - 1 :]
 
@@ -52,6 +55,7 @@ class Recording:
             "tcp": np.asarray(self.tcp, np.float32),
             "hand": np.asarray(self.hand, np.float32),
             "gripper": np.asarray(self.gripper, np.float32),
+            "object": np.asarray(self.object, np.float32).reshape(-1, 3),
             "action": act,
             "success": np.asarray(self.success, bool),
         }

@@ -39,6 +39,10 @@ ARRAY_SPECS: dict[str, tuple[str, tuple]] = {
     "success": ("bool", ("S",)),
     "camera": ("float64", (4, 4)),
 }
+# Arrays that files from before them lack; loaded as None there.
+OPTIONAL_SPECS: dict[str, tuple[str, tuple]] = {
+    "object": ("float32", ("S", 3)),  # the task's object per step (mining's carry signal)
+}
 
 
 class CorruptTrajectoryError(ValueError):
@@ -68,19 +72,24 @@ class Trajectory:
     camera: np.ndarray
     attribute_names: list[str] = field(default_factory=lambda: list(ATTRIBUTE_NAMES))
     provenance: dict[str, Any] = field(default_factory=dict)
+    object: np.ndarray | None = None
 
     @property
     def num_steps(self) -> int:
         return int(self.tcp.shape[0])
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name) for name in ARRAY_SPECS}
+        """Every array the trajectory holds: the required ones and the optional it has."""
+        out = {name: getattr(self, name) for name in ARRAY_SPECS}
+        return out | {n: getattr(self, n) for n in OPTIONAL_SPECS if getattr(self, n) is not None}
 
     def validate(self) -> None:
         """Raise ValueError unless dtypes, shapes and cross-array sizes agree."""
         arrs = self.arrays()
         dims: dict[str, int] = {"K": len(self.attribute_names)}
-        for name, (dtype, shape) in ARRAY_SPECS.items():
+        for name, (dtype, shape) in (ARRAY_SPECS | OPTIONAL_SPECS).items():
+            if name not in arrs:
+                continue
             a = arrs[name]
             if a.dtype != np.dtype(dtype):
                 raise ValueError(f"{name}: dtype {a.dtype}, expected {dtype}")
@@ -196,6 +205,7 @@ def load_trajectory(path: str | Path) -> Trajectory:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             arrays = {name: z[name] for name in ARRAY_SPECS}
+            arrays |= {name: z[name] for name in OPTIONAL_SPECS if name in z.files}
     except Exception as e:  # zlib, zipfile, json, numpy: any of them means a bad file
         raise CorruptTrajectoryError(f"{path}: unreadable trajectory file ({e})") from e
     if meta.get("format_version") != FORMAT_VERSION:

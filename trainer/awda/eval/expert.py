@@ -48,7 +48,9 @@ def expert_reference(scene: Scene, task: str, seed: int, steps_after_success: in
     rec = rollout.run_expert(scene, seed, ctrl, steps_after_success)
     arrays = rec.arrays()
     mining = load_config(family.data_config, "cpu").mining
-    attr = mine_executor_attributes(arrays["gripper"], arrays["action"], mining)
+    attr = mine_executor_attributes(
+        arrays["gripper"], arrays["action"], mining, arrays["object"], arrays["tcp"]
+    )
     return Reference(
         tcp=arrays["tcp"].astype(np.float64),
         attributes=attr.astype(np.uint8),

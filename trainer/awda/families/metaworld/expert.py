@@ -91,7 +91,50 @@ class SweepIntoExpert:
         return np.append(_toward(hand, target, self.GAIN), -1.0)
 
 
-OWN_EXPERTS = {"handle-pull-v3": HandlePullExpert, "sweep-into-v3": SweepIntoExpert}
+class BoxCloseExpert:
+    """box-close: take the lid by its handle, lift it, and carry the lid (not the hand)
+    over the box.
+
+    Meta-World's v3 policy sends the hand over the lid whenever the two are more than
+    1 cm apart in the plane, also while carrying it. A lid taken 1-2 cm off centre then
+    runs away: the hand chases it, the lid moves with the hand, and both end at the
+    workspace's edge (3 of the project's first 20 variations). Ours comes over the
+    handle with the fingers open, goes down closing (theirs), and once the lid is up and
+    in the hand aims the lid's position at the box. Measured on variations
+    500000000-39: 39 of 40 succeed (theirs 16 of the first 20). The one failure, also
+    theirs, is a lid that slides out of reach (y 0.37, below the hand's 0.40) before the
+    hand gets to it.
+    """
+
+    name = "BoxCloseExpert"
+    GRASP = np.array([0.0, 0.0, 0.02])  # the hand's target from the lid (theirs)
+    HOVER = 0.2  # where the hand comes over the handle (theirs)
+    CLOSE_FROM = 0.05  # above the grasp point: lift from here (theirs)
+    CARRY = 0.15  # the hand's height over the box (theirs)
+    HELD = 0.03  # lid within this of the hand in the plane, off the table: carried
+    GAIN = 25.0
+
+    def __call__(self, obs: np.ndarray, scene: Scene) -> np.ndarray:
+        hand, lid, box = obs[:3], obs[4:7], obs[-3:-1]
+        grasp = lid + self.GRASP
+        held = lid[2] > 0.04 and np.linalg.norm(hand[:2] - lid[:2]) < self.HELD and obs[3] < 0.8
+        if held:  # the lid over the box: the hand's target moves by the lid's offset
+            target = np.array([*(box + hand[:2] - lid[:2]), self.CARRY])
+            if hand[2] < self.CARRY - 0.03:
+                target = np.array([*hand[:2], self.CARRY])  # up first
+            return np.append(_toward(hand, target, self.GAIN), 1.0)
+        if np.linalg.norm(hand[:2] - grasp[:2]) > 0.01:
+            return np.append(_toward(hand, np.array([*grasp[:2], self.HOVER]), self.GAIN), -1.0)
+        if hand[2] - grasp[2] > self.CLOSE_FROM:
+            return np.append(_toward(hand, grasp, self.GAIN), 1.0)
+        return np.append(_toward(hand, np.array([*hand[:2], self.CARRY]), self.GAIN), 1.0)
+
+
+OWN_EXPERTS = {
+    "handle-pull-v3": HandlePullExpert,
+    "sweep-into-v3": SweepIntoExpert,
+    "box-close-v3": BoxCloseExpert,
+}
 
 
 def make_expert(task: str, robot: str) -> Controller:
