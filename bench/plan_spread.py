@@ -38,7 +38,11 @@ def main() -> None:
     args = ap.parse_args()
     run = Path(args.run)
     cfg = load_config(str(run / "config.yaml")).resolved()
-    ckpt = Path(args.checkpoint) if args.checkpoint else list_checkpoints(run / "checkpoints")[-1]
+    ckpt = (
+        Path(args.checkpoint)
+        if args.checkpoint
+        else list_checkpoints(run / "checkpoints")[-1]
+    )
     model = WaypointNet(cfg.model)
     model.load_state_dict(run_weights(load_checkpoint(ckpt)))
     model.eval()
@@ -51,12 +55,16 @@ def main() -> None:
     grasp = predicted_interaction(pts, before_on=True)
     final = pts[:, -1, :3]
     gt_final = batch["target"][:, -1, :3]
-    print(f"{ckpt} on {len(pairs)} {args.split} pairs ({cfg.data.root}, demos {cfg.data.demo_root})")
+    print(
+        f"{ckpt} on {len(pairs)} {args.split} pairs ({cfg.data.root}, demos {cfg.data.demo_root})"
+    )
     rows = [
         ("grasp point", grasp, batch["interaction"]),
         ("final point", final, gt_final),
     ]
-    print("| point | spread predicted (cm) | spread ground truth (cm) | median error (cm) |")
+    print(
+        "| point | spread predicted (cm) | spread ground truth (cm) | median error (cm) |"
+    )
     print("|---|---|---|---|")
     for name, pred, gt in rows:
         err = 100.0 * (pred - gt).norm(dim=-1).median().item()

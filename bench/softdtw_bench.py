@@ -55,7 +55,10 @@ def _step(loss: Callable, x: torch.Tensor, y: torch.Tensor, calls: int) -> Calla
 
     def step() -> torch.Tensor:
         xx = x.clone().requires_grad_(True)
-        total = sum(loss(u, v).sum() for u, v in zip(xx.chunk(calls), y.chunk(calls), strict=True))
+        total = sum(
+            loss(u, v).sum()
+            for u, v in zip(xx.chunk(calls), y.chunk(calls), strict=True)
+        )
         total.backward()
         return xx.grad
 
@@ -101,9 +104,13 @@ def _compile_times() -> None:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)
         for label in ("cold (compiles, writes the cache)", "warm (loads the cache)"):
             cmd = [sys.executable, "-c", _FIRST_CALL]
-            out = subprocess.run(cmd, check=True, env=env, capture_output=True, text=True)
+            out = subprocess.run(
+                cmd, check=True, env=env, capture_output=True, text=True
+            )
             imp, first = out.stdout.split()
-            print(f"fresh process, {label}: import {imp} s, first fwd+bwd call {first} s")
+            print(
+                f"fresh process, {label}: import {imp} s, first fwd+bwd call {first} s"
+            )
 
 
 def main() -> None:
@@ -116,7 +123,9 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=7)
     p.add_argument("--sets", type=int, default=5, help="training's calls per step")
     p.add_argument("--threads", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--compile", action="store_true", help="also time numba's first call")
+    p.add_argument(
+        "--compile", action="store_true", help="also time numba's first call"
+    )
     a = p.parse_args()
     import numba
     from awda.model import softdtw as sdtw
@@ -164,7 +173,9 @@ def main() -> None:
     for threads in a.threads:
         torch.set_num_threads(threads)
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        print(f"--- {threads} thread(s), fwd+bwd ms: 1 call of {a.batch} | {a.sets} calls")
+        print(
+            f"--- {threads} thread(s), fwd+bwd ms: 1 call of {a.batch} | {a.sets} calls"
+        )
         base = None
         for name, loss in losses.items():
             one = _median(_step(loss, x, y, 1), a.repeats)
