@@ -26,11 +26,14 @@ def _image_with_marker(point: np.ndarray, size: int) -> np.ndarray:
 
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("flips", [(False, False), (True, False), (False, True), (True, True)])
-def test_point_projects_onto_its_marker_after_augmentation(seed: int, flips: tuple) -> None:
+@pytest.mark.parametrize("zoom_out", [False, True])
+def test_point_projects_onto_its_marker_after_augmentation(
+    seed: int, flips: tuple, zoom_out: bool
+) -> None:
     size = 96
     point = np.array([0.08, 0.7, 0.05])
     img = _image_with_marker(point, size)
-    cfg = AugmentConfig(hue=0.0, saturation=0.0, value=0.0)  # geometry only
+    cfg = AugmentConfig(hue=0.0, saturation=0.0, value=0.0, zoom_out=zoom_out)  # geometry
     out, affine = augment_clip(img[None], np.random.default_rng(seed), cfg, size, *flips)
     c, r = _pixel(fold_into_camera(affine, CAMERA), point, size)
     assert 0 <= c < size and 0 <= r < size
@@ -55,3 +58,19 @@ def test_colour_jitter_keeps_range_and_changes_colours() -> None:
     np.testing.assert_allclose(affine, np.eye(3), atol=1e-12)
     assert out.dtype == np.uint8 and out.shape == img.shape
     assert np.abs(out.astype(int) - img).mean() > 3
+
+
+def test_zoom_out_shrinks_as_often_as_it_magnifies() -> None:
+    rng = np.random.default_rng(0)
+    scales = {
+        z: np.array(
+            [
+                crop_translate_flip(rng, AugmentConfig(zoom_out=z), False, False)[0, 0]
+                for _ in range(2000)
+            ]
+        )
+        for z in (False, True)
+    }
+    assert scales[False].min() >= 1.0  # the crop only magnifies
+    assert (scales[True] < 1.0).mean() > 0.4 and (scales[True] > 1.0).mean() > 0.4
+    assert abs(np.median(scales[True]) - 1.0) < 0.01

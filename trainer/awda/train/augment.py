@@ -21,15 +21,18 @@ from awda.train.config import AugmentConfig
 def crop_translate_flip(
     rng: np.random.Generator, cfg: AugmentConfig, flip_h: bool, flip_v: bool
 ) -> np.ndarray:
-    """A random 3x3 affine A of (u, v): crop then translate then the given flips."""
+    """A random 3x3 affine A of (u, v): crop (or pad, with `zoom_out`) then translate then
+    the given flips."""
     cy, cx = cfg.crop
     ty, tx = cfg.translate
-    # crop: keep u in [-1 + 2 l, 1 - 2 r], v in [-1 + 2 b, 1 - 2 t], stretched back to [-1, 1]
+    # crop: keep u in [-1 + 2 l, 1 - 2 r], v in [-1 + 2 b, 1 - 2 t], stretched back to
+    # [-1, 1]; with zoom_out a side may be negative: padded, the image shrinks
+    lo = -1.0 if cfg.zoom_out else 0.0
     left, right, top, bottom = (
-        rng.uniform(0, cx),
-        rng.uniform(0, cx),
-        rng.uniform(0, cy),
-        rng.uniform(0, cy),
+        rng.uniform(lo * cx, cx),
+        rng.uniform(lo * cx, cx),
+        rng.uniform(lo * cy, cy),
+        rng.uniform(lo * cy, cy),
     )
     su, sv = 1.0 / (1 - left - right), 1.0 / (1 - top - bottom)
     cu, cv = left - right, bottom - top  # crop centre in (u, v)

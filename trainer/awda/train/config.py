@@ -66,6 +66,10 @@ class AugmentConfig:
     # Crop/translate limits as fractions of the image side: the authors' 12 px (rows) and
     # 16 px (columns), at their 224 px.
     crop: tuple[float, float] = (12 / 224, 16 / 224)
+    # True: each side's crop is drawn from [-crop, crop], a negative one padding that side
+    # (black), so the image is as often shrunk as magnified (mean scale ~1): the scale
+    # augmentation without the magnification's bias on the tool's depth.
+    zoom_out: bool = False
     translate: tuple[float, float] = (12 / 224, 16 / 224)
     flip_h: float = 0.5
     flip_v: float = 0.5
