@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use tract_nnef::prelude::*;
 #[cfg(feature = "onnx")]
 use tract_onnx::prelude::InferenceModelExt;
+#[cfg(feature = "onnx")]
 use tract_onnx_opl::WithOnnx;
 
 /// How to load a model.
@@ -284,8 +285,7 @@ fn load_nnef(path: &Path) -> Result<Loaded, InferError> {
         std::fs::read_to_string(&manifest_path).map_err(|e| InferError::Io(manifest_path, e))?;
     let manifest = parse_manifest(&text)?;
     check_manifest(&manifest)?;
-    let typed = tract_nnef::nnef()
-        .with_onnx()
+    let typed = nnef_reader()
         .model_for_path(path)
         .map_err(|e| InferError::NotAModel(path.to_path_buf(), format!("{e:#}")))?;
     let (inputs, outputs) =
@@ -297,6 +297,18 @@ fn load_nnef(path: &Path) -> Result<Loaded, InferError> {
         slots[index_of(&manifest, "obs")],
     ];
     Ok((manifest, typed, slots))
+}
+
+/// tract's NNEF reader: its core operators and, in a build with the ONNX reader, the
+/// ONNX operator set's. The deploy build (no `onnx` feature) leaves the latter out, with
+/// the FFT and random-number code it brings: `awda-run convert` writes the shipped
+/// models with tract-core operators only (`extension tract_registry tract_core`), and an
+/// archive that names another registry is refused at load with tract's message.
+fn nnef_reader() -> tract_nnef::framework::Nnef {
+    let nnef = tract_nnef::nnef();
+    #[cfg(feature = "onnx")]
+    let nnef = nnef.with_onnx();
+    nnef
 }
 
 /// Index of a named input in the (checked) manifest.
