@@ -22,13 +22,16 @@ def test_make_expert_picks_ours_only_where_we_have_one() -> None:
     assert isinstance(make_expert("handle-pull-side-v3", "sawyer"), MetaWorldExpert)
 
 
-@pytest.fixture(scope="module")
-def scene():
+def _scene(task: str):
     from awda.families.metaworld.scene import Scene
 
-    s = Scene("handle-pull-v3", image_size=64, depth_size=32, seed=0)
-    yield s
-    s.close()
+    return Scene(task, image_size=64, depth_size=32, seed=0)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    with _scene("handle-pull-v3") as s:
+        yield s
 
 
 @pytest.mark.parametrize("variation", [500000000, 500000005, 500000012])
@@ -43,13 +46,21 @@ def test_handle_pull_expert_lifts_the_bar_in_one_straight_stroke(scene, variatio
     assert np.all(arr["action"][:, 3] == 1.0)  # the hand stays closed
 
 
+def _ours_where_theirs_fails(scene, task: str, variation: int, ours, states: int) -> dict:
+    """Our expert's rollout arrays where the library's policy fails in 500 steps; ours
+    must succeed within `states`."""
+    theirs = run_expert(scene, variation, MetaWorldExpert(task), 0)
+    assert not theirs.arrays()["success"].any()
+    rec = run_expert(scene, variation, ours, steps_after_success=0)
+    arr = rec.arrays()
+    assert arr["success"].any() and rec.num_states < states
+    return arr
+
+
 @pytest.fixture(scope="module")
 def sweep_scene():
-    from awda.families.metaworld.scene import Scene
-
-    s = Scene("sweep-into-v3", image_size=64, depth_size=32, seed=0)
-    yield s
-    s.close()
+    with _scene("sweep-into-v3") as s:
+        yield s
 
 
 @pytest.mark.parametrize("variation", [500000006, 500000016])
@@ -58,11 +69,7 @@ def test_sweep_into_expert_succeeds_where_the_library_policy_drags_the_cube_back
 ) -> None:
     """In these two the cube starts near the hand: the library's policy lands its closed
     fingers on the cube and drags it away from the hole (fails in 500 steps)."""
-    theirs = run_expert(sweep_scene, variation, MetaWorldExpert("sweep-into-v3"), 0)
-    ours = run_expert(sweep_scene, variation, SweepIntoExpert(), steps_after_success=0)
-    assert not theirs.arrays()["success"].any()
-    arr = ours.arrays()
-    assert arr["success"].any() and ours.num_states < 120
+    arr = _ours_where_theirs_fails(sweep_scene, "sweep-into-v3", variation, SweepIntoExpert(), 120)
     low = arr["tcp"][:, 2] < arr["tcp"][0, 2] - 0.04  # once the hand is well down
     assert low.any()
     assert np.all(arr["action"][: np.argmax(low), 3] == -1.0)  # it went down open
@@ -70,11 +77,8 @@ def test_sweep_into_expert_succeeds_where_the_library_policy_drags_the_cube_back
 
 @pytest.fixture(scope="module")
 def box_scene():
-    from awda.families.metaworld.scene import Scene
-
-    s = Scene("box-close-v3", image_size=64, depth_size=32, seed=0)
-    yield s
-    s.close()
+    with _scene("box-close-v3") as s:
+        yield s
 
 
 @pytest.mark.parametrize("variation", [500000001, 500000003])
@@ -83,9 +87,5 @@ def test_box_close_expert_closes_where_the_library_policy_chases_the_lid(
 ) -> None:
     """Here the library's policy takes the lid off centre and then chases it with the
     hand to the workspace's edge (no success in 500 steps); ours carries the lid."""
-    theirs = run_expert(box_scene, variation, MetaWorldExpert("box-close-v3"), 0)
-    ours = run_expert(box_scene, variation, BoxCloseExpert(), steps_after_success=0)
-    assert not theirs.arrays()["success"].any()
-    arr = ours.arrays()
-    assert arr["success"].any() and ours.num_states < 250
+    arr = _ours_where_theirs_fails(box_scene, "box-close-v3", variation, BoxCloseExpert(), 250)
     assert arr["tcp"][:, 0].max() < 0.2  # never off towards the edge
