@@ -302,8 +302,8 @@ fn load_nnef(path: &Path) -> Result<Loaded, InferError> {
 /// tract's NNEF reader: its core operators and, in a build with the ONNX reader, the
 /// ONNX operator set's. The deploy build (no `onnx` feature) leaves the latter out, with
 /// the FFT and random-number code it brings: `awda-run convert` writes the shipped
-/// models with tract-core operators only (`extension tract_registry tract_core`), and an
-/// archive that names another registry is refused at load with tract's message.
+/// model with tract-core operators only (`extension tract_registry tract_core`); an
+/// archive whose operators need the ONNX set fails to load there, with tract's error.
 fn nnef_reader() -> tract_nnef::framework::Nnef {
     let nnef = tract_nnef::nnef();
     #[cfg(feature = "onnx")]
