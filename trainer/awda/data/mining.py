@@ -47,8 +47,8 @@ class MiningParams:
     window: int = 6
     min_hits: int = 4
     onset_delay: int = 4
-    carry_rise: float = 0.02  # m above the object's start
-    carry_shift: float = 0.03  # m in the plane from its start
+    carry_rise: float = 0.02  # m above where the object was when the hand closed
+    carry_shift: float = 0.03  # m in the plane from there
     carry_reach: float = 0.035  # m from the tool centre point (a lever pushed up: 0.044)
 
 
