@@ -79,8 +79,8 @@ def test_bf16_auto_follows_the_cpu_and_other_words_are_refused(monkeypatch) -> N
 
 
 def test_settings_added_later_keep_older_runs_resumable() -> None:
-    """A run from before `ema` and `lr_decay` existed has the same key while they are off;
-    turning one on is another run."""
+    """A run from before `ema`, `lr_decay` and `augment.zoom_out` existed has the same key
+    while they are off; turning one on is another run."""
     import hashlib
     import json
 
@@ -91,7 +91,9 @@ def test_settings_added_later_keep_older_runs_resumable() -> None:
     for key in (*RUN_LENGTH_KEYS, "ema", "lr_decay", "lr_floor"):
         d.pop(key)
     d["data"].pop("num_workers")
+    d["augment"].pop("zoom_out")
     older = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
     assert cfg.resume_key() == older
     assert load_config("quick", ["ema=0.99"]).resume_key() != older
     assert load_config("quick", ["lr_decay=0.2"]).resume_key() != older
+    assert load_config("quick", ["augment.zoom_out=true"]).resume_key() != older

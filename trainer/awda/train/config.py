@@ -31,8 +31,8 @@ RUN_LENGTH_KEYS = (
     "select_seed",
 )
 # Settings added after runs existed: left out of the resume key while at these defaults, so
-# a run from before them still resumes.
-LATER_KEYS = {"ema": 0.0, "lr_decay": 0.0, "lr_floor": 0.1}
+# a run from before them still resumes. A dotted key names a nested setting.
+LATER_KEYS = {"ema": 0.0, "lr_decay": 0.0, "lr_floor": 0.1, "augment.zoom_out": False}
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
 
@@ -172,8 +172,12 @@ class Config:
         for key in RUN_LENGTH_KEYS:
             d.pop(key)
         for key, default in LATER_KEYS.items():
-            if d[key] == default:
-                d.pop(key)
+            *outer, last = key.split(".")
+            section = d
+            for name in outer:
+                section = section[name]
+            if section[last] == default:
+                section.pop(last)
         d["data"].pop("num_workers")
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
 
