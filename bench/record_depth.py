@@ -90,8 +90,12 @@ def record(
         raise SystemExit(
             f"{task} variation {variation}: the runtime never asked for depth"
         )
-    # the grasp waypoint: the first one whose attribute (object in gripper) is on
-    guess = next(w["position"] for w in row["plan"] if w["attributes"] & 1)
+    # where the grasp expects its object (runtime plan::grasp_point): the middle of the
+    # segment into the first waypoint whose "object in gripper" is on, at its lower end
+    plan = [np.asarray(w["position"], np.float64) for w in row["plan"]]
+    i = next(i for i, w in enumerate(row["plan"]) if w["attributes"] & 1)
+    a, b = plan[max(i - 1, 0)], plan[i]
+    guess = np.array([(a[0] + b[0]) / 2, (a[1] + b[1]) / 2, min(a[2], b[2])])
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{name}.depth").write_bytes(captured["depth"])
     k = captured["k"]
@@ -103,7 +107,8 @@ def record(
             f"# {task} variation {variation} (seed {seed}, episode {episode}), oracle episode: "
             f"success {row['success']}, steps {row['steps']}, failure {row['failure']}"
         ),
-        "# recorded by bench/record_depth.py at the grasp's first hover step",
+        "# recorded by bench/record_depth.py at the grasp's first hover step; guess is the",
+        "# plan's grasp point (the middle of the segment into the grasp's waypoint)",
         f"width {w}",
         f"height {h}",
         f"intrinsics {fx:.6f} {fy:.6f} {cx:.6f} {cy:.6f}",

@@ -137,6 +137,13 @@ pub struct DepthLimits {
     /// whole component.
     #[serde(default)]
     pub grasp_window: f32,
+    /// With a grasp window: the fix is the top surface inside it, the highest pair of
+    /// adjacent `support_band` height bands that holds at least this share of the
+    /// window's points (their mean x, y and height). A can beside a taller box is one
+    /// component whose window holds a sliver of the box: its highest point is the box's
+    /// top. 0 (the default): the window's mean x, y and its highest point.
+    #[serde(default)]
+    pub surface_share: f32,
 }
 
 fn default_slip_steps() -> u16 {

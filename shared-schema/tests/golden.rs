@@ -198,6 +198,7 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
                 "support_band",
                 "max_component_fraction",
                 "grasp_window",
+                "surface_share",
                 "retries",
                 "slip_steps",
                 "lift_speed",

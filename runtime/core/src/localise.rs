@@ -17,7 +17,10 @@
 //! table's threshold, so an object sunk below the surface (pick-out-of-hole's peg, whose
 //! top is 1 cm under the table top around its hole) is still found. And the component chosen is the one nearest a
 //! reference point in the robot frame when the caller has one (the grasp's last fix, or
-//! the plan's grasp point) rather than the one nearest the image centre.
+//! the plan's grasp point) rather than the one nearest the image centre. Within the
+//! grasp window, a profile's `surface_share` takes the object's top surface (the highest
+//! well-filled pair of height bands) rather than its highest point: a can touching a
+//! taller box shares the box's component, and a sliver of the box in the window is higher.
 
 use crate::geometry::{pixel_to_robot, EyeInHand};
 use awda_schema::image::{DepthView, ImageError};
@@ -77,6 +80,8 @@ pub struct Reference {
 /// Per-component sums gathered during the flood fill.
 #[derive(Clone, Copy, Default)]
 struct Component {
+    /// The pixel the fill started from: collecting from it again gives the component.
+    seed: u32,
     pixels: u32,
     sum_col: f32,
     sum_row: f32,
@@ -244,7 +249,13 @@ impl Localiser {
         let v = c.window;
         let position = if v.pixels >= (limits.min_component_pixels as u32).max(1) {
             let n = v.pixels as f32;
-            [v.sum_x / n, v.sum_y / n, v.top]
+            let whole = [v.sum_x / n, v.sum_y / n, v.top];
+            match window {
+                Some(win) if limits.surface_share > 0.0 => self
+                    .surface(c.seed, w, h, &point_at, win, limits, v.pixels)
+                    .unwrap_or(whole),
+                _ => whole,
+            }
         } else {
             let n = c.pixels as f32;
             [c.sum_x / n, c.sum_y / n, c.top]
@@ -277,6 +288,63 @@ impl Localiser {
                 *m = OBJECT;
             }
         }
+    }
+
+    /// The top surface of the component grown from `seed` inside the window `(f, r2)`:
+    /// the highest pair of adjacent `support_band` bands holding `surface_share` of its
+    /// `pixels` window points, as the mean x, y and height of the points in that pair.
+    /// The component is collected again (every visited pixel is a candidate once more),
+    /// so fixed memory stays the mask, the fill stack and the band histogram.
+    #[allow(clippy::too_many_arguments)]
+    fn surface(
+        &mut self,
+        seed: u32,
+        w: usize,
+        h: usize,
+        point: &impl Fn(usize) -> Option<Vec3>,
+        (f, r2): ([f32; 2], f32),
+        limits: &DepthLimits,
+        pixels: u32,
+    ) -> Option<Vec3> {
+        let band = limits.support_band;
+        if !(band > 0.0 && band.is_finite()) {
+            return None;
+        }
+        for m in self.mask[..w * h].iter_mut() {
+            if *m == VISITED {
+                *m = OBJECT;
+            }
+        }
+        let n = self.collect(seed as usize, w, h);
+        let floor = limits.table_height + limits.min_object_height;
+        let inside = |p: &Vec3| {
+            let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
+            dx * dx + dy * dy <= r2
+        };
+        let band_of = |z: f32| ((z - floor) / band) as usize; // z > floor: a candidate
+        self.bands = [0; SUPPORT_BANDS];
+        for k in 0..n {
+            if let Some(p) = point(self.stack[k] as usize).filter(inside) {
+                if let Some(b) = self.bands.get_mut(band_of(p[2])) {
+                    *b = b.saturating_add(1);
+                }
+            }
+        }
+        let need = limits.surface_share * pixels as f32;
+        let top = (1..SUPPORT_BANDS)
+            .rev()
+            .find(|&b| (u32::from(self.bands[b]) + u32::from(self.bands[b - 1])) as f32 >= need)?;
+        let (mut count, mut sx, mut sy, mut sz) = (0u32, 0.0f32, 0.0f32, 0.0f32);
+        for k in 0..n {
+            if let Some(p) = point(self.stack[k] as usize).filter(inside) {
+                if (top - 1..=top).contains(&band_of(p[2])) {
+                    count += 1;
+                    (sx, sy, sz) = (sx + p[0], sy + p[1], sz + p[2]);
+                }
+            }
+        }
+        let c = count as f32;
+        (count > 0).then(|| [sx / c, sy / c, sz / c])
     }
 
     /// Breadth-first fill from `seed` over candidate pixels, marking them visited: the
@@ -337,6 +405,7 @@ impl Localiser {
         window: Option<([f32; 2], f32)>,
     ) -> Component {
         let mut c = Component {
+            seed: seed as u32,
             top: f32::NEG_INFINITY,
             window: Window {
                 top: f32::NEG_INFINITY,

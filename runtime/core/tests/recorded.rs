@@ -7,7 +7,7 @@ mod common;
 use awda_core::{LocaliseError, Localiser, ObjectFix, Reference};
 use awda_schema::profile::DepthLimits;
 use awda_schema::{DepthObservation, DepthUnit, DepthView, Intrinsics, Pose, Vec3};
-use common::profile;
+use common::{panda_profile, profile};
 
 /// One recorded image and what was true when it was taken.
 struct Fixture {
@@ -175,4 +175,24 @@ fn handle_pull_side_handle_is_found_on_its_housing() {
     };
     let f = fx.locate_grasp(&whole).unwrap();
     assert!(fx.xy_error(&f) > 0.04 && f.position[2] > 0.15, "{f:?}");
+}
+
+#[test]
+fn pp_can_beside_a_taller_box_is_found_by_its_top_surface() {
+    // The can (its top 4 cm above its centre) touches a box 6 cm taller: one component.
+    // The window around the plan's point holds a sliver of the box, so the window's
+    // highest point is the box's top; its top surface is the can's lid.
+    let fx = load("pp-can-bin2-s0e15");
+    let limits = panda_profile().depth;
+    assert!(limits.grasp_window > 0.0 && limits.surface_share > 0.0);
+    let f = fx.locate_grasp(&limits).unwrap();
+    assert!(fx.xy_error(&f) < 0.01, "{f:?} vs object {:?}", fx.object);
+    let can_top = fx.object[2] + 0.04;
+    assert!((f.position[2] - can_top).abs() < 0.01, "{f:?}");
+    let highest = DepthLimits {
+        surface_share: 0.0,
+        ..limits
+    };
+    let f = fx.locate_grasp(&highest).unwrap();
+    assert!(f.position[2] > can_top + 0.04, "{f:?}");
 }

@@ -64,6 +64,7 @@ fn limits() -> Limits {
             support_band: 0.01,
             max_component_fraction: 1.0,
             grasp_window: 0.04,
+            surface_share: 0.0,
         },
         safety: SafetyLimits {
             watchdog_ms: 2000,

@@ -90,6 +90,7 @@ class DepthLimits:
     support_band: Annotated[float, F32] = F32.round(0.01)
     max_component_fraction: Annotated[float, F32] = 1.0
     grasp_window: Annotated[float, F32] = 0.0
+    surface_share: Annotated[float, F32] = 0.0
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,11 @@ pub fn profile() -> RobotProfile {
     toml::from_str(include_str!("../../../../profiles/metaworld-sawyer.toml")).unwrap()
 }
 
+/// The shipped robosuite Panda profile.
+pub fn panda_profile() -> RobotProfile {
+    toml::from_str(include_str!("../../../../profiles/robosuite-panda.toml")).unwrap()
+}
+
 /// Profile numbers of the Sawyer.
 pub fn limits() -> Limits {
     Limits::from_profile(&profile())
