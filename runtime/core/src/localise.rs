@@ -57,7 +57,8 @@ pub enum LocaliseError {
 /// The object chosen for grasping.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObjectFix {
-    /// Mean x, y of the component's points and the height of its top, robot frame.
+    /// Mean x, y of the component's points and the height of its top, robot frame (with
+    /// `surface_share`: the mean x, y and height of its top surface in the grasp window).
     pub position: Vec3,
     /// Pixels in the component.
     pub pixels: u32,
