@@ -1,25 +1,48 @@
 # The pick-place family (robosuite): Sawyer demonstrations paired with Panda targets,
-# as in the paper; the cpu preset's model. Data first (not generated here):
+# as in the paper. The Meta-World `cpu` model and schedule (demo-path readout, "what
+# moved" head, two attributes, 60 minutes, averaged weights) on the family's `medium`
+# data, made with the view along the bins (families/pick_place/camera.py). Data first:
 #   awda data robosuite --split all --origin both --preset medium --out data/robosuite
 # (writes data/robosuite/{sawyer,panda}; Sawyer TS trajectories are not used).
 # The paper used 240x320 frames; 96 px squares are what 2 CPU cores can train.
+# The closed-loop choice between the average and the raw weights runs on Meta-World's
+# probe tasks, so it is off here: the average is exported.
 preset: robosuite-cpu
-steps: 1200
+steps: 100000
+minutes: 60
 batch_size: 30
 lr: 5.0e-4
+ema: 0.995
+select_episodes: 0
 threads: 2
+bf16: auto
+frames_first_minutes: 10
+adm_prob: 0.5
 log_every: 10
 val_every: 250
-ckpt_every: 200
+ckpt_every: 250
 model:
   trunk: conv
   trunk_channels: [32, 64, 96, 128]
   trunk_extra: 0
   image_size: 96
   frames: 10
+  readout: demo_path
+  displacement: moved
+  attributes: 2
+augment:
+  shared_geometry: true
+  flip_h: 0.0
+  flip_v: 0.0
 data:
   root: data/robosuite/panda
   demo_root: data/robosuite/sawyer
   generate_preset: null
   num_workers: 1
+  cache_mb: 5000
   val_samples: 60
+loss:
+  grip_weight: 1.0
+  grip_pos_weight: 3.0
+  delta_weight: 2.0
+  scene_weight: 2.0

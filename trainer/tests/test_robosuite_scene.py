@@ -66,17 +66,41 @@ def test_camera_matrix_hits_the_objects(scene) -> None:
 
 def test_bins_and_carried_objects_in_view(scene) -> None:
     corners = []
-    for i in range(4):
-        c = scene.bin_centre(i)
-        for dx in (-0.1, 0.1):
-            for dy in (-0.12, 0.12):
+    bin1 = scene.to_base(np.array([0.1, -0.25, 0.8]))  # bin 1's centre on the table
+    centres = [(scene.bin_centre(i), (0.1, 0.12)) for i in range(4)] + [(bin1, (0.15, 0.17))]
+    for c, (hx, hy) in centres:
+        for dx in (-hx, hx):
+            for dy in (-hy, hy):
                 for dz in (0.0, 0.35):
                     corners.append(c + [dx, dy, dz])
     scene.reset(1)
     for o in rt.OBJECTS:
         corners.append(scene.object_position(o))
     uvw = cam.project(scene.camera_matrix, np.array(corners))
-    assert np.abs(uvw[:, :2]).max() < 0.92 and (uvw[:, 2] > 0).all()
+    assert np.abs(uvw[:, :2]).max() < 0.935 and (uvw[:, 2] > 0).all()
+
+
+def test_objects_are_several_pixels_wide_at_the_model_size(scene) -> None:
+    """The view is made for the objects: each one's smaller bounding-box side at 96 px,
+    median over variations, is >= 5 px (the far-side view before: 3-4 px)."""
+    import mujoco
+
+    seg = mujoco.Renderer(scene.model, 96, 96)
+    seg.enable_segmentation_rendering()
+    widths: dict[str, list[int]] = {o: [] for o in rt.OBJECTS}
+    try:
+        for seed in range(6):
+            scene.reset(seed)
+            seg.update_scene(scene.data, camera=scene.cam_id)
+            ids = seg.render()[..., 0]
+            body = np.where(ids >= 0, scene.model.geom_bodyid[np.clip(ids, 0, None)], -1)
+            for o in rt.OBJECTS:
+                rows, cols = np.nonzero(body == scene.obj_ids[o])
+                side = min(np.ptp(rows), np.ptp(cols)) + 1 if len(rows) else 0
+                widths[o].append(int(side))
+    finally:
+        seg.close()
+    assert all(np.median(w) >= 5 for w in widths.values()), widths
 
 
 def test_eye_in_hand_depth_back_projects_onto_the_table(scene) -> None:
@@ -101,3 +125,18 @@ def test_eye_in_hand_depth_back_projects_onto_the_table(scene) -> None:
 def test_success_needs_the_target_bin(scene) -> None:
     scene.reset(1)
     assert not scene.success()  # the can starts in bin 1
+
+
+def test_scene_points_are_the_task_object_and_its_section(scene) -> None:
+    """The privileged labels of a variation (training only): the task's object where the
+    variation places it, and its target section; measured on a scene of its own."""
+    from awda.families.pick_place.scene_points import measure, scene_objects
+
+    points = measure("pp-bread-bin3", [4, 7])
+    scene.reset(4)
+    np.testing.assert_allclose(points[4][0], scene.object_position("bread"), atol=1e-6)
+    np.testing.assert_allclose(points[4][1], scene.bin_centre(3), atol=1e-6)
+    assert np.linalg.norm(points[7][0] - points[4][0]) > 1e-3  # another placement
+    np.testing.assert_allclose(scene_objects(scene)[1], scene.bin_centre(2), atol=1e-6)
+    with pytest.raises(ValueError):
+        measure("pick-place-wall-v3", [0])

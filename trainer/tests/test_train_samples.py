@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from awda.data import storage
+from awda.data import scene_points, storage
 from awda.data.splits import HELDOUT_TASKS
 from awda.data.storage import TrajectoryStore, save_trajectory
 from awda.train.adm import asymmetric_demo_mixup
@@ -136,6 +136,12 @@ def test_demos_from_another_root_pair_other_variations(tmp_path, monkeypatch) ->
     for demo, target in val.pairs:
         assert demos.root in demo.path.parents and demo.seed != target.seed
     assert val[0]["demo"].shape[0] == cfg.model.frames
+    # the scene labels of a demo come from its own root (a family that records them does
+    # so in the base frame its robots share): the displacement is supervised
+    then = scene_points.read(demos.root)
+    for i, (demo, _) in enumerate(val.pairs):
+        assert scene_points.key(demo.task, demo.seed) in then
+        assert val[i]["delta_known"].item() == 1.0
 
 
 @pytest.mark.parametrize("where", ["targets", "demos", "ts"])

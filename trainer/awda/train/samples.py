@@ -156,13 +156,17 @@ def scene_labels(
     store: TrajectoryStore, demo_store: TrajectoryStore | None, split: str
 ) -> ScenePoints:
     """Object and goal start points of the expert variations of one split (measured once
-    where the task's family can, then read from the data root)."""
-    if demo_store is not None:  # another robot's demos: variations are not comparable
-        return {}
-    variations: dict[str, set[int]] = {}
-    for e in store.entries(split=split, origin="expert"):
-        variations.setdefault(e.task, set()).add(e.seed)
-    return scene_points.ensure(store.root, variations) if variations else {}
+    where the task's family can, then read from each data root). With another robot's
+    demos, the demos' variations come from their own root: a family records its points
+    in the base frame its robots share (pick-place), or records none."""
+    points: ScenePoints = {}
+    for s in (store,) if demo_store is None else (demo_store, store):
+        variations: dict[str, set[int]] = {}
+        for e in s.entries(split=split, origin="expert"):
+            variations.setdefault(e.task, set()).add(e.seed)
+        if variations:
+            points.update(scene_points.ensure(s.root, variations))
+    return points
 
 
 def _sample(

@@ -31,6 +31,18 @@ def make_expert(task: str, robot: str) -> Controller:
     return PickPlaceExpert(task, ROBOT_PARAMS[robot])
 
 
+def scene_points(task: str, seeds: list[int]) -> dict[int, np.ndarray]:
+    from awda.families.pick_place.scene_points import measure
+
+    return measure(task, seeds)
+
+
+def scene_objects(scene: Scene) -> np.ndarray:
+    from awda.families.pick_place.scene_points import scene_objects as read
+
+    return read(scene)  # type: ignore[arg-type] - the family's own scene
+
+
 def ts_box(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
     return np.array(TS_LOW), np.array(TS_HIGH)
 
@@ -60,4 +72,6 @@ FAMILY = Family(
     ts_key=lambda robot, task: f"{robot}/{task}",
     packages=("robosuite",),
     default_workers=1,
+    scene_points=scene_points,  # in the base frame both robots share
+    scene_objects=scene_objects,
 )

@@ -2,18 +2,22 @@
 
 The table holds two bins: bin 1 (objects, centre (0.1, -0.25, 0.8)) and bin 2 (four
 target sections, centre (0.1, 0.28, 0.8)); the robot base sits at (-0.5, -0.1, 0.91).
-The camera looks from the far side of the table (+x) back at the robot, slightly from
-above, so that both bins and the arm above them stay in view and the objects are not
-hidden by the arm that reaches in from behind them.
+The camera stands beyond bin 1 and looks along the bins (+y, turned 10 degrees towards
+the robot), so bin 1, where the objects are, is near and large, and bin 2, which only has
+to show where a release goes, is far and small.
 """
 
 from __future__ import annotations
 
 from awda.sim.camera import LookAtCamera
 
-# Framing: aimed at the middle of the two bins; the bins span y -0.50..0.53 (1 m), so
-# with fovy 45 the camera stands 1.75 m back. Checked by a test: the bins' corners
-# from the floor to 35 cm above it (the carried objects) project inside |u|, |v| < 0.92.
+# Framing: the closest eye for this direction and fovy that keeps bin 1's object area and
+# bin 2's four sections, from their floors to 35 cm above them, inside |u|, |v| < 0.93.
+# Measured over 20 variations at 96 px (segmentation renders, each object's smaller
+# bounding-box side, median): milk 6, bread 6, cereal 12, can 6 px, against 4, 3, 3, 4 px
+# for the square view from the far side of the table used before (both bins across the
+# frame). Objects of >= 10 px at 96 px would need a frame ~0.6 m wide at the can, which
+# cannot hold both bins; docs/BENCHMARKS.md, "Pick-and-place".
 THIRD_PERSON = LookAtCamera(
-    lookat=(0.1, 0.015, 0.85), azimuth=180.0, elevation=-55.0, distance=1.75, fovy=45.0
+    lookat=(0.1, -0.05, 0.9), azimuth=100.0, elevation=-40.0, distance=1.198, fovy=45.0
 )

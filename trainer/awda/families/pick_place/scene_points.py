@@ -1,0 +1,43 @@
+"""Where a pick-place variation's object and goal start (privileged labels, training and
+the shift-demo bound only).
+
+A variation is fixed by its seed: robosuite's samplers are reseeded, and the placement
+does not depend on the robot (both stand at the same base pose, so their base frames
+are one frame). The object is the task's; the goal is its target section's centre on
+bin 2's floor. One scene per process serves every task (the family shares its scene).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from awda.families.pick_place.tasks import parse_task
+
+if TYPE_CHECKING:
+    from awda.families.pick_place.scene import PickPlaceScene
+
+_SCENE: list[PickPlaceScene] = []  # the process's measuring scene, built on first use
+
+
+def scene_objects(scene: PickPlaceScene) -> np.ndarray:
+    """[2, 3] (object, goal) of a scene's current variation, base frame."""
+    obj, section = parse_task(scene.task)
+    return np.stack((scene.object_position(obj), scene.bin_centre(section))).astype(np.float32)
+
+
+def measure(task: str, seeds: list[int]) -> dict[int, np.ndarray]:
+    """Seed -> [2, 3] (object, goal) for each variation of `task`."""
+    from awda.families.pick_place.scene import PickPlaceScene
+
+    parse_task(task)  # a clear error before a scene is built
+    if not _SCENE:  # no renderer is used: the smallest image, no depth camera
+        _SCENE.append(PickPlaceScene("panda", image_size=8, depth_size=0, task=task))
+    scene = _SCENE[0]
+    scene.task = task
+    out = {}
+    for seed in seeds:
+        scene.reset(seed)
+        out[seed] = scene_objects(scene)
+    return out
