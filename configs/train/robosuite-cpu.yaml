@@ -29,6 +29,8 @@ model:
   frames: 10
   readout: demo_path
   displacement: moved
+  # four objects all move between two scenes: the head is told which one the demo took
+  moved_cue: true
   attributes: 2
 augment:
   shared_geometry: true

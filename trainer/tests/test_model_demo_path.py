@@ -280,3 +280,40 @@ def test_the_reports_depth_mean_is_signed() -> None:
     out = point_errors(deeper, gt, camera, 96)
     assert abs(out["depth_bias_cm"] - 3.0) < 1e-6 and out["image_px"] < 1e-6
     assert abs(point_errors(gt, gt, camera, 96)["depth_bias_cm"]) < 1e-9
+
+
+def test_the_grasp_cue_is_a_blob_where_the_demo_first_holds_something() -> None:
+    """`grasp_cue`: the onset of "object in gripper" over the demo frames picks the frame
+    whose tool point the blob is centred on; later held frames (the carry) do not pull it."""
+    from awda.model.demo_path import grasp_cue
+
+    grid = cell_centres(8, 8)
+    points = torch.zeros(1, 5, 4)
+    points[0, :, :2] = torch.tensor([[0.0, 0.0], [-0.6, 0.4], [0.6, -0.6], [0.9, 0.9], [0.9, 0.9]])
+    points[0, :, 3] = torch.tensor([-20.0, -20.0, 20.0, 20.0, 20.0])  # held from frame 2 on
+    cue = grasp_cue(points, grid, 8)
+    assert cue.shape == (1, 64) and torch.isclose(cue.sum(), torch.tensor(1.0))
+    peak = grid[cue[0].argmax()]
+    assert (peak - torch.tensor([0.625, -0.625])).abs().max() < 1e-6  # the cell at frame 2's
+    assert cue[0, (grid - torch.tensor([0.875, 0.875])).norm(dim=1).argmin()] < 1e-3
+
+
+def test_a_cued_moved_head_needs_its_cue_trains_and_exports(tmp_path) -> None:
+    """`moved_cue`: the head takes the blob and o1's features times the descriptor under
+    it; the model computes the cue itself from its frame head, in training and export."""
+    from awda.export.onnx_export import export_onnx
+    from awda.model.demo_path import MovedHead
+
+    cfg = replace(CFG, displacement="moved", moved_cue=True)
+    net = WaypointNet(cfg)
+    demo, obs = torch.rand(2, 4, 32, 32, 3), torch.rand(2, 32, 32, 3)
+    out = net(demo, obs, everything=True)
+    assert out["scene"].shape == (2, 4, 3)
+    out["scene"].sum().backward()
+    assert net.moved.net[0].weight.grad[:, -17:].abs().sum() > 0  # blob + 16 matched channels
+    head = MovedHead(16, 16, 8, 8, cue=True)
+    f, c = torch.rand(1, 16, 8, 8), torch.rand(1, 16, 4, 4)
+    with pytest.raises(ValueError, match="grasp cue"):
+        head(f, c, f, c)
+    manifest = _manifest(cfg, "cue-test")
+    assert export_onnx(net.eval(), tmp_path / "cue.onnx", manifest)["max_abs_error"] < 1e-4

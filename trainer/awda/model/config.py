@@ -37,6 +37,11 @@ class ModelConfig:
     # "moved" only: a learnt gate (0..1) per move, so a move the heatmaps cannot see (an
     # invisible goal site) shrinks towards the demo's own path instead of adding noise.
     displacement_gate: bool = False
+    # "moved" only: tell the head which object the demo handled. Where the demo's tool
+    # first holds something (its frame head's own reading) becomes a blob over demo frame
+    # 0 and that spot's features a descriptor compared with o1's: with several objects
+    # that all move between the scenes (pick-place), "what moved" alone is ambiguous.
+    moved_cue: bool = False
     # Fixed (not data-derived) so held-out tasks can never leak into them.
     mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])
     std: list[float] = field(default_factory=lambda: [0.229, 0.224, 0.225])

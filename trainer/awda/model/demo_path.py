@@ -65,18 +65,31 @@ class MovedHead(nn.Module):
 
     With `gated`, also [N, 2]: how far to trust each of the two moves (0..1), read from the
     pooled hidden map. Meta-World's goal is an invisible site in most tasks: its heatmap has
-    nothing to find there, and the plan does better keeping the demo's goal."""
+    nothing to find there, and the plan does better keeping the demo's goal.
+
+    With `cue`, also told which object the demo handled: a blob [N, h*w] over demo frame 0
+    where the demo's tool first holds something (`grasp_cue`), and the fine features under
+    it as a descriptor multiplied into o1's fine map, so the same object can be found in o1
+    wherever it now stands."""
 
     POINTS = 4
     HIDDEN = 64  # channels of the hidden maps (the gate reads their pooled mean)
     GATE_START = 2.0  # logit: the gate opens at 0.88, so training starts near the ungated
 
     def __init__(
-        self, fine: int, coarse: int, height: int, width: int, gated: bool = False
+        self,
+        fine: int,
+        coarse: int,
+        height: int,
+        width: int,
+        gated: bool = False,
+        cue: bool = False,
     ) -> None:
         super().__init__()
+        self.cue = cue
+        extra = 1 + fine if cue else 0  # the blob, and o1's fine map times the descriptor
         self.net = nn.Sequential(
-            nn.Conv2d(3 * fine + 2 * coarse, self.HIDDEN, 1),
+            nn.Conv2d(3 * fine + 2 * coarse + extra, self.HIDDEN, 1),
             nn.ReLU(inplace=True),
             nn.Conv2d(self.HIDDEN, self.HIDDEN, 3, 1, 1),
             nn.ReLU(inplace=True),
@@ -93,11 +106,23 @@ class MovedHead(nn.Module):
                 self.gate.bias.fill_(self.GATE_START)
 
     def forward(
-        self, fine0: torch.Tensor, coarse0: torch.Tensor, fine1: torch.Tensor, coarse1: torch.Tensor
+        self,
+        fine0: torch.Tensor,
+        coarse0: torch.Tensor,
+        fine1: torch.Tensor,
+        coarse1: torch.Tensor,
+        cue: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Maps of demo frame 0 (fine0 [N, Cf, h, w], coarse0 [N, Cc, h', w']) and of o1 ->
-        (points [N, 4, 3], gate [N, 2] or None)."""
+        """Maps of demo frame 0 (fine0 [N, Cf, h, w], coarse0 [N, Cc, h', w']) and of o1,
+        and with `cue` the grasp blob [N, h*w] -> (points [N, 4, 3], gate [N, 2] or None)."""
         x = torch.cat((fine0, self.up(coarse0), fine1, self.up(coarse1), fine1 - fine0), 1)
+        if self.cue:
+            if cue is None:
+                raise ValueError("this MovedHead needs the demo's grasp cue")
+            blob = cue.view(-1, 1, *fine0.shape[2:]).to(fine0.dtype)
+            desc = (blob * fine0).sum((2, 3), keepdim=True)  # [N, Cf, 1, 1]
+            # (the descriptor itself broadcast as channels trips tract's declutter pass)
+            x = torch.cat((x, blob, fine1 * desc), 1)
         hidden = self.net[:-1](x)
         out = self.net[-1](hidden).float().flatten(2)  # [N, 8, hw]
         p = torch.softmax(out[:, : self.POINTS], dim=2)
@@ -107,6 +132,25 @@ class MovedHead(nn.Module):
             return torch.cat((uv, w), 2), None
         gate = torch.sigmoid(self.gate(hidden.float().mean((2, 3))))
         return torch.cat((uv, w), 2), gate
+
+
+CUE_SIGMA_CELLS = 1.0  # the grasp blob's width, in cells of the stride-8 map
+
+
+def grasp_cue(points: torch.Tensor, grid: torch.Tensor, cells: int) -> torch.Tensor:
+    """Demo frames' tool readings [N, T, 3 + k] -> [N, h*w] weights: a blob around where
+    the tool first holds something. Frame t's weight is held(t) * (1 - held(t - 1)), the
+    onset of "object in gripper" (attribute 0); the blob is centred on the weighted mean of
+    those frames' (u, v). No gradient: it is a cue read from the frame head, which has its
+    own supervision."""
+    with torch.no_grad():
+        held = torch.sigmoid(points[..., 3].float())  # [N, T]
+        before = torch.cat((torch.zeros_like(held[:, :1]), held[:, :-1]), 1)
+        onset = held * (1 - before) + 1e-6
+        uv = (onset.unsqueeze(-1) * points[..., :2].float()).sum(1) / onset.sum(1, keepdim=True)
+        sigma = 2.0 * CUE_SIGMA_CELLS / cells  # one cell is 2 / cells in u and v
+        d2 = (grid.unsqueeze(0) - uv.unsqueeze(1)).pow(2).sum(-1)  # [N, hw]
+        return torch.softmax(-d2 / (2 * sigma**2), dim=1)
 
 
 def displacement(scene: torch.Tensor, gate: torch.Tensor | None = None) -> torch.Tensor:

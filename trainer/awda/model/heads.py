@@ -45,7 +45,11 @@ def _demo_path(cfg: ModelConfig, channels: int, side: int, fine_channels: int) -
     # built in this order (points, moved, readout): it fixes how the seed initialises
     # them, so a preset retrains the model its run recorded
     points = FramePointHead(fine_channels, channels, fine, fine, cfg.attributes)
-    mover = MovedHead(fine_channels, channels, fine, fine, cfg.displacement_gate) if moved else None
+    mover = (
+        MovedHead(fine_channels, channels, fine, fine, cfg.displacement_gate, cfg.moved_cue)
+        if moved
+        else None
+    )
     readout = DemoPathReadout(
         channels, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.frames, cfg.attributes, moved
     )

@@ -7,7 +7,7 @@ from torch import nn
 
 from awda.model.attention import NonLocalBlock, frame_causal_mask, sinusoidal_encoding
 from awda.model.config import ModelConfig
-from awda.model.demo_path import FramePointHead, MovedHead, displacement
+from awda.model.demo_path import FramePointHead, MovedHead, displacement, grasp_cue
 from awda.model.heads import build_heads
 from awda.model.trunks import build_trunk
 
@@ -89,7 +89,10 @@ class WaypointNet(nn.Module):
         out = {"points": self.points(fine, x).view(b, n, -1)}
         if self.moved is not None:
             f, c = fine.view(b, n, *fine.shape[1:]), x.view(b, n, *x.shape[1:])
-            out["scene"], gate = self.moved(f[:, 0], c[:, 0], f[:, -1], c[:, -1])
+            cue = None
+            if self.moved.cue:  # the demo's frames are all but the last (o1)
+                cue = grasp_cue(out["points"][:, :-1], self.moved.grid, self.moved.up.size[0])
+            out["scene"], gate = self.moved(f[:, 0], c[:, 0], f[:, -1], c[:, -1], cue)
             if gate is not None:
                 out["gate"] = gate
         return out

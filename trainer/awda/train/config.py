@@ -32,7 +32,13 @@ RUN_LENGTH_KEYS = (
 )
 # Settings added after runs existed: left out of the resume key while at these defaults, so
 # a run from before them still resumes. A dotted key names a nested setting.
-LATER_KEYS = {"ema": 0.0, "lr_decay": 0.0, "lr_floor": 0.1, "augment.zoom_out": False}
+LATER_KEYS = {
+    "ema": 0.0,
+    "lr_decay": 0.0,
+    "lr_floor": 0.1,
+    "augment.zoom_out": False,
+    "model.moved_cue": False,
+}
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
 
