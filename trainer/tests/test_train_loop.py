@@ -165,6 +165,7 @@ def test_frames_first_phase_then_the_plan_with_its_displacement_labels(
         "loss.delta_weight=2",
         "model.displacement=moved",
         "loss.scene_weight=1",
+        "loss.heatmap_weight=0.5",
     ]
     train(load_config("quick", over).resolved(), tmp_path / "run")
     rows = _rows(tmp_path / "run" / "train.csv")
@@ -176,9 +177,34 @@ def test_frames_first_phase_then_the_plan_with_its_displacement_labels(
     # the synthetic store labels its objects: MovedHead is supervised in both phases
     scene = [float(r["scene_l1_m"]) for r in rows]
     assert all(0 < x < 10 for x in scene) and min(scene[-5:]) < max(scene[:5]), scene
+    heat = [float(r["heat_kl"]) for r in rows]  # the tool's and MovedHead's maps, both phases
+    assert all(0 < x < 50 for x in heat) and min(heat[-5:]) < max(heat[:5]), heat
     val = _rows(tmp_path / "run" / "val.csv")[-1]
     assert 0 <= float(val["delta_l1"]) < 5 and 0 <= float(val["demo_grip_recall"]) <= 1
     assert 0 <= float(val["object_now_median_m"]) < 2
     paper = [f"data.root={data}", "frames_first_minutes=1"]
     with pytest.raises(ValueError, match="frame head"):
         train(load_config("quick", paper).resolved(), tmp_path / "bad")
+
+
+def test_heatmap_loss_is_least_on_the_label_and_skips_unlabelled_samples() -> None:
+    """A map peaked on the cell the label projects to scores near 0, one peaked elsewhere
+    far more; unlabelled samples add nothing; the loss has a gradient for the logits."""
+    from awda.model.demo_path import cell_centres
+    from awda.model.waypoints import back_project
+    from awda.train.loss import heatmap_loss
+
+    camera = torch.eye(4).unsqueeze(0).repeat(2, 1, 1)  # xyz = (u w, v w, w)
+    grid = cell_centres(8, 8)
+    cell = 19
+    xyz = back_project(torch.tensor([[[*grid[cell].tolist(), 1.0]]]).repeat(2, 1, 1), camera)
+    blob = -(grid - grid[cell]).pow(2).sum(-1) / (2 * (2 / 8) ** 2)  # the target's shape
+    right = blob.view(1, 1, 64).repeat(2, 1, 1)
+    wrong = right.roll(18, -1)
+    both = torch.ones(2)
+    good = heatmap_loss(right, xyz, camera, both)
+    assert good < 1e-4 and heatmap_loss(wrong, xyz, camera, both) > 2
+    mixed = torch.cat((right[:1], wrong[1:])).requires_grad_()
+    assert torch.isclose(heatmap_loss(mixed, xyz, camera, torch.tensor([1.0, 0.0])), good)
+    heatmap_loss(mixed, xyz, camera, both).backward()
+    assert mixed.grad.abs().sum() > 0

@@ -49,12 +49,18 @@ class FramePointHead(nn.Module):
 
     def forward(self, fine: torch.Tensor, coarse: torch.Tensor) -> torch.Tensor:
         """fine [N, Cf, h, w], coarse [N, Cc, h', w'] -> [N, 3 + k]."""
+        return self.forward_maps(fine, coarse)[0]
+
+    def forward_maps(
+        self, fine: torch.Tensor, coarse: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """As `forward`, and the heatmap's logits [N, h*w] (for `heatmap_loss`)."""
         out = self.net(torch.cat((fine, self.up(coarse)), 1)).float().flatten(2)  # [N, 2+k, hw]
         p = torch.softmax(out[:, 0], dim=1)
         uv = p @ self.grid
         w = (p * out[:, 1]).sum(1, keepdim=True) + self.depth0
         attr = (p.unsqueeze(1) * out[:, 2:]).sum(2)  # read under the same distribution
-        return torch.cat((uv, w, attr), 1)
+        return torch.cat((uv, w, attr), 1), out[:, 0]
 
 
 class MovedHead(nn.Module):
@@ -112,9 +118,10 @@ class MovedHead(nn.Module):
         fine1: torch.Tensor,
         coarse1: torch.Tensor,
         cue: torch.Tensor | None = None,
-    ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
         """Maps of demo frame 0 (fine0 [N, Cf, h, w], coarse0 [N, Cc, h', w']) and of o1,
-        and with `cue` the grasp blob [N, h*w] -> (points [N, 4, 3], gate [N, 2] or None)."""
+        and with `cue` the grasp blob [N, h*w] -> (points [N, 4, 3], gate [N, 2] or None,
+        the four heatmaps' logits [N, 4, h*w])."""
         x = torch.cat((fine0, self.up(coarse0), fine1, self.up(coarse1), fine1 - fine0), 1)
         if self.cue:
             if cue is None:
@@ -128,10 +135,11 @@ class MovedHead(nn.Module):
         p = torch.softmax(out[:, : self.POINTS], dim=2)
         uv = p @ self.grid  # [N, 4, 2]
         w = (p * out[:, self.POINTS :]).sum(2, keepdim=True) + self.depth0  # [N, 4, 1]
+        logits = out[:, : self.POINTS]
         if self.gate is None:
-            return torch.cat((uv, w), 2), None
+            return torch.cat((uv, w), 2), None, logits
         gate = torch.sigmoid(self.gate(hidden.float().mean((2, 3))))
-        return torch.cat((uv, w), 2), gate
+        return torch.cat((uv, w), 2), gate, logits
 
 
 CUE_SIGMA_CELLS = 1.0  # the grasp blob's width, in cells of the stride-8 map

@@ -84,15 +84,19 @@ class WaypointNet(nn.Module):
         self, fine: torch.Tensor, x: torch.Tensor, b: int, n: int
     ) -> dict[str, torch.Tensor]:
         """The per-frame heads on the trunk maps of n frames per sample (first = demo frame
-        0, last = o1): "points" [B, n, 3 + k] and, with `MovedHead`, "scene" [B, 4, 3] (and
+        0, last = o1): "points" [B, n, 3 + k] and their heatmaps' logits "point_maps"
+        [B, n, h*w]; with `MovedHead`, "scene" [B, 4, 3], "scene_maps" [B, 4, h*w] (and
         "gate" [B, 2] if it has one)."""
-        out = {"points": self.points(fine, x).view(b, n, -1)}
+        points, maps = self.points.forward_maps(fine, x)
+        out = {"points": points.view(b, n, -1), "point_maps": maps.view(b, n, -1)}
         if self.moved is not None:
             f, c = fine.view(b, n, *fine.shape[1:]), x.view(b, n, *x.shape[1:])
             cue = None
             if self.moved.cue:  # the demo's frames are all but the last (o1)
                 cue = grasp_cue(out["points"][:, :-1], self.moved.grid, self.moved.up.size[0])
-            out["scene"], gate = self.moved(f[:, 0], c[:, 0], f[:, -1], c[:, -1], cue)
+            out["scene"], gate, out["scene_maps"] = self.moved(
+                f[:, 0], c[:, 0], f[:, -1], c[:, -1], cue
+            )
             if gate is not None:
                 out["gate"] = gate
         return out

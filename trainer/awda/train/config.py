@@ -100,6 +100,10 @@ class LossConfig:
     # model.displacement "moved" only: weight of its four points' L1 (metres) against the
     # recorded object and goal positions in demo frame 0 and o1.
     scene_weight: float = 0.0
+    # Demo-path readout only: weight of the heatmaps' KL to a one-cell blob at the label
+    # (the tool in every frame; with "moved", its four points too): dense supervision of
+    # where, beside the soft-argmax's L1. 0: off.
+    heatmap_weight: float = 0.0
 
 
 @dataclass

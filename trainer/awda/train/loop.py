@@ -20,7 +20,13 @@ from awda.train.averaging import WeightAverage, lr_factor
 from awda.train.checkpoint import load_latest, save_checkpoint
 from awda.train.config import Config, save_config
 from awda.train.logs import RunLogger
-from awda.train.loss import batch_point_loss, delta_loss, scene_loss, waypoint_loss
+from awda.train.loss import (
+    batch_point_loss,
+    delta_loss,
+    heatmap_loss,
+    scene_loss,
+    waypoint_loss,
+)
 from awda.train.memory import keep_freed_memory
 from awda.train.metrics import evaluate
 from awda.train.samples import FixedPairs, StepBatches, TrainPairs, open_stores
@@ -70,6 +76,9 @@ def step_loss(
     if "scene" in out:
         aux, extras["scene_l1_m"] = _scene_term(out["scene"], batch, cfg)
         loss = loss + aux
+    if "points" in out:
+        aux, extras["heat_kl"] = _heatmap_term(out, batch, cfg)
+        loss = loss + aux
     return loss, sets, extras
 
 
@@ -80,6 +89,24 @@ def _scene_term(
     at = scene_loss(scene, batch["camera"], batch["scene_xyz"], batch["scene_known"])
     moved = delta_loss(displacement(scene), batch["delta"], batch["delta_known"])
     return cfg.loss.scene_weight * at + cfg.loss.delta_weight * moved, at.item()
+
+
+def _heatmap_term(
+    heads: dict[str, torch.Tensor], batch: dict[str, torch.Tensor], cfg: Config
+) -> tuple[torch.Tensor, float]:
+    """The heatmaps' dense supervision (`heatmap_loss`): the tool in every frame and, with
+    MovedHead, its four points; NaN in the log and no term when the weight is 0."""
+    if not cfg.loss.heatmap_weight:
+        return torch.zeros(()), float("nan")
+    tcp = torch.cat((batch["demo_tcp"], batch["start"].unsqueeze(1)), 1)
+    ones = torch.ones(tcp.shape[0])
+    kl = heatmap_loss(heads["point_maps"], tcp, batch["camera"], ones)
+    if "scene_maps" in heads:
+        at = heatmap_loss(
+            heads["scene_maps"], batch["scene_xyz"], batch["camera"], batch["scene_known"]
+        )
+        kl = kl + at
+    return cfg.loss.heatmap_weight * kl, kl.item()
 
 
 def frames_loss(
@@ -97,7 +124,8 @@ def frames_loss(
     if "scene" in heads:
         aux, extras["scene_l1_m"] = _scene_term(heads["scene"], batch, cfg)
         loss = loss + aux
-    return loss, torch.full((5,), nan), extras
+    aux, extras["heat_kl"] = _heatmap_term(heads, batch, cfg)
+    return loss + aux, torch.full((5,), nan), extras
 
 
 def _own_generator(cfg: Config) -> torch.Generator:

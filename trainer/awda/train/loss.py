@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import torch
 
+from awda.model.demo_path import cell_centres
 from awda.model.softdtw import soft_dtw
-from awda.model.waypoints import SETS, back_project, interpolate_set
+from awda.model.waypoints import SETS, back_project, interpolate_set, project
 from awda.train.config import LossConfig
 
 LABEL_SCALE = 0.2  # attribute labels are 0.2 * attr, so "on" is a raw output above 0.1
@@ -96,3 +97,24 @@ def scene_loss(
     recorded object and goal positions [B, 4, 3] over the labelled samples (known [B])."""
     err = (back_project(scene.float(), camera) - label).abs().sum((-1, -2))
     return (err * known).sum() / known.sum().clamp(min=1)
+
+
+HEATMAP_SIGMA_CELLS = 1.0  # the target blob's width, in cells of the heatmap
+
+
+def heatmap_loss(
+    logits: torch.Tensor, xyz: torch.Tensor, camera: torch.Tensor, known: torch.Tensor
+) -> torch.Tensor:
+    """Mean KL divergence from a one-cell Gaussian around each label's projection to the
+    heatmap's softmax: logits [B, K, h*w] of a square map, labels xyz [B, K, 3] (metres),
+    camera [B, 4, 4], known [B] 0/1. The soft-argmax L1 alone gives a diffuse map little
+    gradient; this is the dense, per-cell signal (DSNT's and Transporter's lesson)."""
+    cells = round(logits.shape[-1] ** 0.5)
+    grid = cell_centres(cells, cells).to(logits.device)
+    uv = project(xyz.double(), camera)[..., :2].float()
+    d2 = (grid.view(1, 1, -1, 2) - uv.unsqueeze(2)).pow(2).sum(-1)  # [B, K, hw]
+    sigma = 2.0 * HEATMAP_SIGMA_CELLS / cells  # one cell is 2 / cells in u and v
+    target = torch.softmax(-d2 / (2 * sigma**2), -1)
+    log_p = torch.log_softmax(logits.float(), -1)
+    kl = (target * (torch.log(target.clamp(min=1e-12)) - log_p)).sum(-1).mean(-1)  # [B]
+    return (kl * known).sum() / known.sum().clamp(min=1)
