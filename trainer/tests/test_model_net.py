@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from awda.model.attention import NonLocalBlock, attend, einsum_attention, frame_causal_mask
@@ -127,3 +128,37 @@ def test_interpolation_reaches_each_waypoint() -> None:
     torch.testing.assert_close(line[0, 59], pts[0, 2])
     torch.testing.assert_close(line[0, 9, :3], torch.tensor([0.5, 0.0, 0.0]))
     assert (line[0, 20:40, 3] == 0.2).all()
+
+
+def test_start_attributes_make_the_grasp_waypoint_the_one_that_is_on() -> None:
+    """attr_from "start": each segment carries the attribute of the waypoint it leaves,
+    plus a closing point; against a grasp-then-lift path (off, then on from the grasp)
+    "on at the grasp" fits exactly where "off at the grasp, on at the lift" does not."""
+    from awda.model.softdtw import soft_dtw
+
+    start = torch.zeros(1, 3)
+    grasp, lift = [1.0, 0.0, 0.0], [1.0, 0.0, 1.0]
+    on_at_grasp = torch.tensor([[[*grasp, 1.0], [*lift, 1.0]]])
+    line = interpolate_set(on_at_grasp, start, 60, "start")
+    assert line.shape == (1, 61, 4)
+    assert (line[0, :30, 3] == 0).all() and (line[0, 30:, 3] == 1).all()  # first: 0
+    late = torch.tensor([[[*grasp, 0.0], [*lift, 1.0]]])
+    torch.testing.assert_close(
+        interpolate_set(late, start, 60, "start")[0, 30:60, 3], torch.zeros(30)
+    )
+    # the expert: approach (off) to the grasp, then the lift holding (on)
+    frac = torch.linspace(0, 1, 26)[1:].unsqueeze(1)
+    approach = torch.cat((frac * torch.tensor(grasp), torch.zeros(25, 1)), 1)
+    lifting = torch.cat(
+        (torch.tensor(grasp) + frac * torch.tensor([0.0, 0.0, 1.0]), torch.ones(25, 1)), 1
+    )
+    gt = torch.cat((approach, lifting)).unsqueeze(0).double()
+
+    def cost(plan: torch.Tensor, attr_from: str) -> float:
+        return soft_dtw(interpolate_set(plan, start, 60, attr_from).double(), gt, 0.001).item()
+
+    # "start": the late plan costs more than the right one; with "end" it is the cheaper
+    assert cost(late, "start") > cost(on_at_grasp, "start") + 1
+    assert cost(late, "end") < cost(on_at_grasp, "end")
+    with pytest.raises(ValueError, match="attr_from"):
+        interpolate_set(late, start, 60, "middle")

@@ -29,16 +29,33 @@ def project(xyz: torch.Tensor, camera: torch.Tensor) -> torch.Tensor:
     return torch.cat((p[..., :2] / w, w), -1)
 
 
-def interpolate_set(points: torch.Tensor, start: torch.Tensor, total: int = 60) -> torch.Tensor:
+ATTR_FROM = ("end", "start")
+
+
+def interpolate_set(
+    points: torch.Tensor, start: torch.Tensor, total: int = 60, attr_from: str = "end"
+) -> torch.Tensor:
     """One set's waypoints [B, k, 3 + a] from start [B, 3] -> polyline [B, (total // k) k, 3 + a].
 
     Each segment (previous waypoint -> this one, the first from the start) gets total // k
-    points ending at the waypoint; every point carries its segment's end attribute.
+    points ending at the waypoint. With `attr_from` "end" (the paper's) every point carries
+    its segment's end attribute. With "start" it carries the attribute of the waypoint the
+    segment leaves (the first segment 0: the robot starts holding nothing, its hand
+    open), and one more point, the last
+    waypoint with its own attribute, closes the line: a grasp waypoint must then be "on"
+    for the lift after it to match, where "end" fits "off at the grasp, on at the lift"
+    about as well as "on at the grasp" (docs/BENCHMARKS.md, pick-place, session 31).
     """
+    if attr_from not in ATTR_FROM:
+        raise ValueError(f"attr_from {attr_from!r} not in {ATTR_FROM}")
     b, k, d = points.shape
     n = total // k
     prev = torch.cat((start.unsqueeze(1), points[:, :-1, :3]), 1)  # [B, k, 3]
     frac = torch.arange(1, n + 1, dtype=points.dtype, device=points.device) / n  # (0, 1]
     xyz = prev.unsqueeze(2) + frac.view(1, 1, n, 1) * (points[:, :, :3] - prev).unsqueeze(2)
-    attr = points[:, :, 3:].unsqueeze(2).expand(b, k, n, d - 3)
-    return torch.cat((xyz, attr), -1).reshape(b, k * n, d)
+    attrs = points[:, :, 3:]
+    if attr_from == "start":
+        attrs = torch.cat((torch.zeros_like(attrs[:, :1]), attrs[:, :-1]), 1)
+    attr = attrs.unsqueeze(2).expand(b, k, n, d - 3)
+    line = torch.cat((xyz, attr), -1).reshape(b, k * n, d)
+    return line if attr_from == "end" else torch.cat((line, points[:, -1:]), 1)

@@ -89,6 +89,9 @@ class LossConfig:
     gamma: float = 0.001
     attr_weight: float = 0.2  # weight of the attribute dimension (labels stay 0.2 * attr)
     points: int = 60  # interpolated points per predicted set
+    # Which waypoint's attribute the polyline's segments carry: "end" (the paper's) or
+    # "start" (the waypoint each segment leaves; model/waypoints.py `interpolate_set`).
+    attr_from: str = "end"
     # Demo-path readout only: weight of the per-frame tool-point loss (metres, L1) and of
     # its "object in gripper" cross-entropy (privileged labels from the recorded states).
     point_weight: float = 5.0

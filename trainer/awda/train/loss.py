@@ -36,7 +36,7 @@ def waypoint_loss(
     gt = torch.cat((target[..., :3], target[..., 3:] * (LABEL_SCALE * scale)), -1)
     per_set = []
     for a, b in SETS:
-        line = interpolate_set(pts[:, a:b], start, cfg.points)
+        line = interpolate_set(pts[:, a:b], start, cfg.points, cfg.attr_from)
         line = torch.cat((line[..., :3], line[..., 3:] * scale), -1)
         per_set.append(soft_dtw(line, gt, cfg.gamma).mean())
     sets = torch.stack(per_set)
