@@ -38,6 +38,8 @@ LATER_KEYS = {
     "lr_floor": 0.1,
     "augment.zoom_out": False,
     "model.moved_cue": False,
+    "loss.heatmap_weight": 0.0,
+    "loss.attr_from": "end",
 }
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
