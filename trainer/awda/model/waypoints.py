@@ -35,16 +35,16 @@ ATTR_FROM = ("end", "start")
 def interpolate_set(
     points: torch.Tensor, start: torch.Tensor, total: int = 60, attr_from: str = "end"
 ) -> torch.Tensor:
-    """One set's waypoints [B, k, 3 + a] from start [B, 3] -> polyline [B, (total // k) k, 3 + a].
+    """One set's waypoints [B, k, 3 + a] from start [B, 3] -> polyline [B, (total // k) k, 3 + a]
+    (one point more with `attr_from` "start").
 
     Each segment (previous waypoint -> this one, the first from the start) gets total // k
     points ending at the waypoint. With `attr_from` "end" (the paper's) every point carries
     its segment's end attribute. With "start" it carries the attribute of the waypoint the
-    segment leaves (the first segment 0: the robot starts holding nothing, its hand
-    open), and one more point, the last
-    waypoint with its own attribute, closes the line: a grasp waypoint must then be "on"
-    for the lift after it to match, where "end" fits "off at the grasp, on at the lift"
-    about as well as "on at the grasp" (docs/BENCHMARKS.md, pick-place, session 31).
+    segment leaves (the first segment 0: the robot starts holding nothing, its hand open),
+    and the last waypoint with its own attribute closes the line: a grasp waypoint must
+    then be "on" for the lift after it to match, where "end" fits "off at the grasp, on at
+    the lift" about as well as "on at the grasp" (docs/BENCHMARKS.md, pick-place).
     """
     if attr_from not in ATTR_FROM:
         raise ValueError(f"attr_from {attr_from!r} not in {ATTR_FROM}")
