@@ -142,6 +142,17 @@ class MovedHead(nn.Module):
         return torch.cat((uv, w), 2), gate, logits
 
 
+def gaussian_blob(
+    uv: torch.Tensor, grid: torch.Tensor, cells: int, sigma_cells: float
+) -> torch.Tensor:
+    """(u, v) [..., 2] -> [..., h*w] weights over the cell centres grid [h*w, 2] of a
+    cells x cells map: a Gaussian of `sigma_cells` cells around each point, normalised.
+    (`cells` is passed, not derived from the grid: an exported graph traces shapes.)"""
+    sigma = 2.0 * sigma_cells / cells  # one cell is 2 / cells in u and v
+    d2 = (grid - uv.unsqueeze(-2)).pow(2).sum(-1)
+    return torch.softmax(-d2 / (2 * sigma**2), dim=-1)
+
+
 CUE_SIGMA_CELLS = 1.0  # the grasp blob's width, in cells of the stride-8 map
 
 
@@ -156,9 +167,7 @@ def grasp_cue(points: torch.Tensor, grid: torch.Tensor, cells: int) -> torch.Ten
         before = torch.cat((torch.zeros_like(held[:, :1]), held[:, :-1]), 1)
         onset = held * (1 - before) + 1e-6
         uv = (onset.unsqueeze(-1) * points[..., :2].float()).sum(1) / onset.sum(1, keepdim=True)
-        sigma = 2.0 * CUE_SIGMA_CELLS / cells  # one cell is 2 / cells in u and v
-        d2 = (grid.unsqueeze(0) - uv.unsqueeze(1)).pow(2).sum(-1)  # [N, hw]
-        return torch.softmax(-d2 / (2 * sigma**2), dim=1)
+        return gaussian_blob(uv, grid, cells, CUE_SIGMA_CELLS)
 
 
 def displacement(scene: torch.Tensor, gate: torch.Tensor | None = None) -> torch.Tensor:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from awda.model.demo_path import cell_centres
+from awda.model.demo_path import cell_centres, gaussian_blob
 from awda.model.softdtw import soft_dtw
 from awda.model.waypoints import SETS, back_project, interpolate_set, project
 from awda.train.config import LossConfig
@@ -112,9 +112,7 @@ def heatmap_loss(
     cells = round(logits.shape[-1] ** 0.5)
     grid = cell_centres(cells, cells).to(logits.device)
     uv = project(xyz.double(), camera)[..., :2].float()
-    d2 = (grid.view(1, 1, -1, 2) - uv.unsqueeze(2)).pow(2).sum(-1)  # [B, K, hw]
-    sigma = 2.0 * HEATMAP_SIGMA_CELLS / cells  # one cell is 2 / cells in u and v
-    target = torch.softmax(-d2 / (2 * sigma**2), -1)
+    target = gaussian_blob(uv, grid, cells, HEATMAP_SIGMA_CELLS)  # [B, K, hw]
     log_p = torch.log_softmax(logits.float(), -1)
     kl = (target * (torch.log(target.clamp(min=1e-12)) - log_p)).sum(-1).mean(-1)  # [B]
     return (kl * known).sum() / known.sum().clamp(min=1)
