@@ -191,3 +191,22 @@ def test_a_two_attribute_model_gets_both_columns_and_old_files_are_named(tmp_pat
         np.testing.assert_array_equal(t.attributes[:, 1], mine_hand_closed(t.action))
     assert TrainPairs(store, cfg)[0]["target"].shape[-1] == 5
     assert remine(root, MiningParams()) == (n, 0)  # nothing left to change
+
+
+@pytest.mark.parametrize("shared", [True, False])
+def test_shared_colour_gives_demo_and_target_one_colour_jitter(shared: bool) -> None:
+    """With `augment.shared_colour` (and shared geometry) a demo whose first frame is the
+    target's first frame comes out with that frame equal to o1; drawn apart, it differs."""
+    from awda.train.samples import _sample
+
+    over = [
+        "model.image_size=48",
+        "augment.shared_geometry=true",
+        f"augment.shared_colour={str(shared).lower()}",
+        "augment.hue=0.4",
+    ]
+    cfg = load_config("quick", over).resolved()
+    traj = make_trajectory(0, 1, "train")
+    s = _sample(traj, traj, 0, cfg, np.random.default_rng(3))
+    same = torch.equal(s["demo"][0], s["obs"])
+    assert same == shared

@@ -111,12 +111,16 @@ def augment_clip(
     flip_h: bool,
     flip_v: bool,
     affine: np.ndarray | None = None,
+    colour: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Augment a clip of uint8 frames [N, H, W, 3] with one draw; returns (frames, A).
 
-    `affine`: use this geometry instead of drawing one (clips that must stay aligned).
+    `affine`, `colour`: use this geometry or colour matrix instead of drawing one (clips
+    that must stay aligned or alike).
     """
     if affine is None:
         affine = crop_translate_flip(rng, cfg, flip_h, flip_v)
+    if colour is None:
+        colour = colour_matrix(rng, cfg)
     x = warp(resize(to_float(frames), size), affine, size)
-    return to_uint8(apply_colour(x, colour_matrix(rng, cfg))), affine
+    return to_uint8(apply_colour(x, colour)), affine

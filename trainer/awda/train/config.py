@@ -40,6 +40,7 @@ LATER_KEYS = {
     "model.moved_cue": False,
     "loss.heatmap_weight": 0.0,
     "loss.attr_from": "end",
+    "augment.shared_colour": False,
 }
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
@@ -84,6 +85,9 @@ class AugmentConfig:
     # One crop/translate for the demo and o1 (colour stays separate): the demo-path
     # readout reads the demo's points in o1's image, so both must share one camera M.
     shared_geometry: bool = False
+    # One colour matrix for the demo and o1: a jitter drawn apart for each can turn the
+    # demo's red can green in o1, and the object must then be found by shape alone.
+    shared_colour: bool = False
 
 
 @dataclass

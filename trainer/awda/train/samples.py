@@ -20,7 +20,14 @@ from awda.data import scene_points
 from awda.data.splits import ALL_HELDOUT_TASKS
 from awda.data.storage import CorruptTrajectoryError, Entry, Trajectory, TrajectoryStore
 from awda.families import registry
-from awda.train.augment import augment_clip, fold_into_camera, resize, to_float, to_uint8
+from awda.train.augment import (
+    augment_clip,
+    colour_matrix,
+    fold_into_camera,
+    resize,
+    to_float,
+    to_uint8,
+)
 from awda.train.config import Config
 
 TASK_HEAD, TS_HEAD = 0, 1
@@ -183,18 +190,22 @@ def _sample(
     camera = target.camera.astype(np.float64)
     if rng is not None and cfg.augment.enabled:
         # Flips are shared by demo and target (a mirrored task needs a mirrored demo);
-        # crop, translate and colour are drawn separately for each, unless the geometry
-        # is shared (then only colour differs).
-        fh, fv = rng.random() < cfg.augment.flip_h, rng.random() < cfg.augment.flip_v
-        demo_frames, shared = augment_clip(demo.frames[idx], rng, cfg.augment, m.image_size, fh, fv)
+        # crop, translate and colour are drawn separately for each, unless shared.
+        a = cfg.augment
+        fh, fv = rng.random() < a.flip_h, rng.random() < a.flip_v
+        colour = colour_matrix(rng, a) if a.shared_colour else None
+        demo_frames, shared = augment_clip(
+            demo.frames[idx], rng, a, m.image_size, fh, fv, colour=colour
+        )
         obs, affine = augment_clip(
             target.frames[:1],
             rng,
-            cfg.augment,
+            a,
             m.image_size,
             fh,
             fv,
-            affine=shared if cfg.augment.shared_geometry else None,
+            affine=shared if a.shared_geometry else None,
+            colour=colour,
         )
         camera = fold_into_camera(affine, camera)
     else:
