@@ -156,3 +156,18 @@ def test_half_weights_halve_the_file_and_stay_exact(tmp_path) -> None:
         for p in (path, tmp_path / "h.onnx")
     ]
     assert 0 < np.abs(run[0] - run[1]).max() < 1e-2
+
+
+def test_object_maps_stay_out_of_the_exported_graph(tmp_path) -> None:
+    """The object heatmaps train the trunk only: a model with them exports the very graph
+    of one without (the head is built last, so every other weight starts the same)."""
+    demo_path = {**CFG.__dict__, "readout": "demo_path", "displacement": "moved"}
+    graphs = []
+    for k in (0, 4):
+        torch.manual_seed(0)
+        net = WaypointNet(ModelConfig(**{**demo_path, "object_maps": k})).eval()
+        manifest = read_manifest(_export(tmp_path)[1])
+        export_onnx(net, tmp_path / f"o{k}.onnx", manifest)
+        graphs.append(onnx.load(str(tmp_path / f"o{k}.onnx")).graph)
+    assert [n.op_type for n in graphs[0].node] == [n.op_type for n in graphs[1].node]
+    assert len(graphs[0].initializer) == len(graphs[1].initializer)

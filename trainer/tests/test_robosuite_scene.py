@@ -140,3 +140,20 @@ def test_scene_points_are_the_task_object_and_its_section(scene) -> None:
     np.testing.assert_allclose(scene_objects(scene)[1], scene.bin_centre(2), atol=1e-6)
     with pytest.raises(ValueError):
         measure("pick-place-wall-v3", [0])
+
+
+def test_object_points_are_every_object_in_a_fixed_order(scene, tmp_path) -> None:
+    """The object heatmaps' labels: all four objects' centres in OBJECTS' order, the
+    task's own object where its scene points put it; ensured into their own file."""
+    from awda.data import scene_points
+    from awda.families.pick_place.scene_points import measure, measure_objects
+    from awda.families.pick_place.tasks import OBJECTS
+
+    every = measure_objects("pp-bread-bin3", [4])[4]
+    assert every.shape == (len(OBJECTS), 3)
+    np.testing.assert_allclose(every[OBJECTS.index("bread")], measure("pp-bread-bin3", [4])[4][0])
+    assert np.linalg.norm(every[0, :2] - every[3, :2]) > 0.03  # distinct objects
+    got = scene_points.ensure(tmp_path, {"pp-bread-bin3": {4}}, kind="objects")
+    np.testing.assert_allclose(got["pp-bread-bin3/4"], every, atol=1e-6)
+    assert (tmp_path / "object_points.json").exists()
+    assert not (tmp_path / scene_points.FILE).exists()  # the scene labels are apart

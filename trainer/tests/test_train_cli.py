@@ -80,8 +80,9 @@ def test_bf16_auto_follows_the_cpu_and_other_words_are_refused(monkeypatch) -> N
 
 def test_settings_added_later_keep_older_runs_resumable() -> None:
     """A run from before `ema`, `lr_decay`, `augment.zoom_out`, `model.moved_cue`,
-    `loss.heatmap_weight` and `loss.attr_from` existed has the same key while they are
-    off; turning one on is another run."""
+    `loss.heatmap_weight`, `loss.attr_from`, `augment.shared_colour`, `model.object_maps`
+    and `loss.objects_weight` existed has the same key while they are off; turning one on
+    is another run."""
     import hashlib
     import json
 
@@ -93,12 +94,17 @@ def test_settings_added_later_keep_older_runs_resumable() -> None:
         d.pop(key)
     d["data"].pop("num_workers")
     d["augment"].pop("zoom_out")
+    d["augment"].pop("shared_colour")
     d["model"].pop("moved_cue")
+    d["model"].pop("object_maps")
     d["loss"].pop("heatmap_weight")
     d["loss"].pop("attr_from")
+    d["loss"].pop("objects_weight")
     older = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
     assert cfg.resume_key() == older
     assert load_config("quick", ["ema=0.99"]).resume_key() != older
     assert load_config("quick", ["lr_decay=0.2"]).resume_key() != older
     assert load_config("quick", ["augment.zoom_out=true"]).resume_key() != older
     assert load_config("quick", ["loss.attr_from=start"]).resume_key() != older
+    assert load_config("quick", ["augment.shared_colour=true"]).resume_key() != older
+    assert load_config("quick", ["model.object_maps=4"]).resume_key() != older

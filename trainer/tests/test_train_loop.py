@@ -166,6 +166,7 @@ def test_frames_first_phase_then_the_plan_with_its_displacement_labels(
         "model.displacement=moved",
         "loss.scene_weight=1",
         "loss.heatmap_weight=0.5",
+        "model.object_maps=1",
     ]
     train(load_config("quick", over).resolved(), tmp_path / "run")
     rows = _rows(tmp_path / "run" / "train.csv")
@@ -179,9 +180,12 @@ def test_frames_first_phase_then_the_plan_with_its_displacement_labels(
     assert all(0 < x < 10 for x in scene) and min(scene[-5:]) < max(scene[:5]), scene
     heat = [float(r["heat_kl"]) for r in rows]  # the tool's and MovedHead's maps, both phases
     assert all(0 < x < 50 for x in heat) and min(heat[-5:]) < max(heat[:5]), heat
+    objects = [float(r["objects_kl"]) for r in rows]  # the object maps, both phases
+    assert all(0 < x < 50 for x in objects) and min(objects[-5:]) < max(objects[:5]), objects
     val = _rows(tmp_path / "run" / "val.csv")[-1]
     assert 0 <= float(val["delta_l1"]) < 5 and 0 <= float(val["demo_grip_recall"]) <= 1
     assert 0 <= float(val["object_now_median_m"]) < 2
+    assert 0 <= float(val["objects_px_median"]) < 48  # the synthetic images' width
     paper = [f"data.root={data}", "frames_first_minutes=1"]
     with pytest.raises(ValueError, match="frame head"):
         train(load_config("quick", paper).resolved(), tmp_path / "bad")

@@ -42,6 +42,9 @@ class Family:
     # (task, seeds) -> seed -> [2, 3] (object, goal) start positions: privileged training
     # labels (awda/data/scene_points.py); None: the family records none
     scene_points: Callable[[str, list[int]], dict[int, np.ndarray]] | None = None
+    # where every object of the scene starts, [K, 3] per seed in a fixed order: the labels
+    # of the per-kind object heatmaps; None: the family records none
+    object_points: Callable[[str, list[int]], dict[int, np.ndarray]] | None = None
     # a scene's current (object, goal) [2, 3], for the shift-demo bound; None: not offered
     scene_objects: Callable[[Scene], np.ndarray] | None = None
 

@@ -42,6 +42,11 @@ class ModelConfig:
     # 0 and that spot's features a descriptor compared with o1's: with several objects
     # that all move between the scenes (pick-place), "what moved" alone is ambiguous.
     moved_cue: bool = False
+    # demo_path only: K > 0 adds a heatmap per object kind over demo frame 0 and o1 (K the
+    # scene's object count, pick-place's four), supervised by where every object stands
+    # (`loss.objects_weight`): the features learn what each object looks like, which the
+    # moved head's cue compares across the two scenes. Training only: not in the graph.
+    object_maps: int = 0
     # Fixed (not data-derived) so held-out tasks can never leak into them.
     mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])
     std: list[float] = field(default_factory=lambda: [0.229, 0.224, 0.225])

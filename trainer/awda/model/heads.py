@@ -14,6 +14,7 @@ from torch import nn
 
 from awda.model.config import ModelConfig
 from awda.model.demo_path import DemoPathReadout, FramePointHead, MovedHead
+from awda.model.object_maps import ObjectMapsHead
 from awda.model.readout import WaypointReadout
 
 DISPLACEMENTS = ("mlp", "moved")
@@ -26,9 +27,12 @@ class Heads:
     readout: nn.Module
     points: FramePointHead | None = None  # every frame's tool point (demo-path family)
     moved: MovedHead | None = None  # object / goal points in demo frame 0 and o1
+    objects: ObjectMapsHead | None = None  # every object kind's map (training only)
 
 
 def _paper(cfg: ModelConfig, channels: int, side: int, fine_channels: int) -> Heads:
+    if cfg.object_maps:
+        raise ValueError("object_maps needs the demo_path readout")
     return Heads(
         WaypointReadout(
             channels, side, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.waypoints, cfg.attributes
@@ -53,7 +57,10 @@ def _demo_path(cfg: ModelConfig, channels: int, side: int, fine_channels: int) -
     readout = DemoPathReadout(
         channels, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.frames, cfg.attributes, moved
     )
-    return Heads(readout, points=points, moved=mover)
+    objects = None  # built last: the modules above start as without it
+    if cfg.object_maps:
+        objects = ObjectMapsHead(fine_channels, channels, fine, fine, cfg.object_maps)
+    return Heads(readout, points=points, moved=mover, objects=objects)
 
 
 READOUTS: dict[str, Callable[[ModelConfig, int, int, int], Heads]] = {

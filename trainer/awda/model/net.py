@@ -9,6 +9,7 @@ from awda.model.attention import NonLocalBlock, frame_causal_mask, sinusoidal_en
 from awda.model.config import ModelConfig
 from awda.model.demo_path import FramePointHead, MovedHead, displacement, grasp_cue
 from awda.model.heads import build_heads
+from awda.model.object_maps import ObjectMapsHead
 from awda.model.trunks import build_trunk
 
 
@@ -40,6 +41,7 @@ class WaypointNet(nn.Module):
         # attribute names fixed: they are the state dict's keys
         self.points: FramePointHead | None = heads.points
         self.moved: MovedHead | None = heads.moved
+        self.objects: ObjectMapsHead | None = heads.objects
         self.readout: nn.Module = heads.readout
 
     def forward(
@@ -86,11 +88,16 @@ class WaypointNet(nn.Module):
         """The per-frame heads on the trunk maps of n frames per sample (first = demo frame
         0, last = o1): "points" [B, n, 3 + k] and their heatmaps' logits "point_maps"
         [B, n, h*w]; with `MovedHead`, "scene" [B, 4, 3], "scene_maps" [B, 4, h*w] (and
-        "gate" [B, 2] if it has one)."""
+        "gate" [B, 2] if it has one); with object maps, "object_maps" [B, 2K, h*w] (demo
+        frame 0's K, then o1's)."""
         points, maps = self.points.forward_maps(fine, x)
         out = {"points": points.view(b, n, -1), "point_maps": maps.view(b, n, -1)}
+        f, c = fine.view(b, n, *fine.shape[1:]), x.view(b, n, *x.shape[1:])
+        if self.objects is not None:
+            first_last = torch.stack((f[:, 0], f[:, -1]), 1).flatten(0, 1)
+            coarse = torch.stack((c[:, 0], c[:, -1]), 1).flatten(0, 1)
+            out["object_maps"] = self.objects(first_last, coarse).reshape(b, -1, maps.shape[-1])
         if self.moved is not None:
-            f, c = fine.view(b, n, *fine.shape[1:]), x.view(b, n, *x.shape[1:])
             cue = None
             if self.moved.cue:  # the demo's frames are all but the last (o1)
                 cue = grasp_cue(out["points"][:, :-1], self.moved.grid, self.moved.up.size[0])

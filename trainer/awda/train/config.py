@@ -41,6 +41,8 @@ LATER_KEYS = {
     "loss.heatmap_weight": 0.0,
     "loss.attr_from": "end",
     "augment.shared_colour": False,
+    "model.object_maps": 0,
+    "loss.objects_weight": 1.0,
 }
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
@@ -113,6 +115,9 @@ class LossConfig:
     # (the tool in every frame; with "moved", its four points too): dense supervision of
     # where, beside the soft-argmax's L1. 0: off.
     heatmap_weight: float = 0.0
+    # model.object_maps only: weight of the object heatmaps' KL to a blob at each object's
+    # recorded position, in demo frame 0 and o1.
+    objects_weight: float = 1.0
 
 
 @dataclass

@@ -79,6 +79,9 @@ def step_loss(
     if "points" in out:
         aux, extras["heat_kl"] = _heatmap_term(out, batch, cfg)
         loss = loss + aux
+    if "object_maps" in out:
+        aux, extras["objects_kl"] = _objects_term(out, batch, cfg)
+        loss = loss + aux
     return loss, sets, extras
 
 
@@ -109,6 +112,16 @@ def _heatmap_term(
     return cfg.loss.heatmap_weight * kl, kl.item()
 
 
+def _objects_term(
+    heads: dict[str, torch.Tensor], batch: dict[str, torch.Tensor], cfg: Config
+) -> tuple[torch.Tensor, float]:
+    """The object heatmaps' supervision: every object kind in demo frame 0 and o1."""
+    kl = heatmap_loss(
+        heads["object_maps"], batch["objects_xyz"], batch["camera"], batch["objects_known"]
+    )
+    return cfg.loss.objects_weight * kl, kl.item()
+
+
 def frames_loss(
     model: WaypointNet, batch: dict[str, torch.Tensor], cfg: Config
 ) -> tuple[torch.Tensor, torch.Tensor, dict[str, float]]:
@@ -125,7 +138,11 @@ def frames_loss(
         aux, extras["scene_l1_m"] = _scene_term(heads["scene"], batch, cfg)
         loss = loss + aux
     aux, extras["heat_kl"] = _heatmap_term(heads, batch, cfg)
-    return loss + aux, torch.full((5,), nan), extras
+    loss = loss + aux
+    if "object_maps" in heads:
+        aux, extras["objects_kl"] = _objects_term(heads, batch, cfg)
+        loss = loss + aux
+    return loss, torch.full((5,), nan), extras
 
 
 def _own_generator(cfg: Config) -> torch.Generator:

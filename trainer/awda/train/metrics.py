@@ -6,6 +6,7 @@ from pathlib import Path
 
 import torch
 
+from awda.model.demo_path import cell_centres
 from awda.model.net import WaypointNet, select_head
 from awda.model.waypoints import SETS, back_project, project
 from awda.train.config import LossConfig
@@ -43,6 +44,19 @@ def predicted_interaction(points: torch.Tensor, before_on: bool = False) -> torc
     return points[torch.arange(b, device=points.device), idx, :3]
 
 
+def object_map_error(out: dict[str, torch.Tensor], batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    """Pixels from each object's label to its heatmap's soft-argmax in o1, over the
+    labelled samples: [n * K]."""
+    maps = out["object_maps"].float()
+    k = maps.shape[1] // 2
+    cells = round(maps.shape[-1] ** 0.5)
+    grid = cell_centres(cells, cells).to(maps.device)
+    uv = torch.softmax(maps[:, k:], -1) @ grid  # [B, K, 2], o1's half
+    label = project(batch["objects_xyz"][:, k:].double(), batch["camera"])[..., :2]
+    px = (uv - label.float()).norm(dim=-1) * batch["obs"].shape[1] / 2  # u, v span 2
+    return px[batch["objects_known"] > 0].flatten()
+
+
 @torch.no_grad()
 def evaluate(
     model: WaypointNet,
@@ -56,7 +70,7 @@ def evaluate(
     was_training = model.training
     model.eval()
     losses, errors, errors_before, copied, point_err = [], [], [], [], []
-    grips, held, moved, scene, gates, depth = [], [], [], [], [], []
+    grips, held, moved, scene, gates, depth, objects = [], [], [], [], [], [], []
     for batch in loader:
         batch = {k: v.to(device) for k, v in batch.items()}
         out = model(batch["demo"].float() / 255.0, batch["obs"].float() / 255.0, everything=True)
@@ -76,6 +90,8 @@ def evaluate(
             scene.append(err[batch["scene_known"] > 0].cpu())
         if "gate" in out:
             gates.append(out["gate"].float().cpu())
+        if "object_maps" in out:
+            objects.append(object_map_error(out, batch).cpu())
         copied.append((batch["demo_interaction"] - batch["interaction"]).norm(dim=-1).cpu())
         loss, _ = waypoint_loss(pred, batch["camera"], batch["start"], batch["target"], loss_cfg)
         losses.append(loss.item() * len(pred))
@@ -109,6 +125,9 @@ def evaluate(
         if scene:
             at = torch.cat(scene)
             extra["object_now_median_m"] = at.median().item() if len(at) else float("nan")
+        if objects:  # every object kind found in o1, pixels at the model's input size
+            px = torch.cat(objects)
+            extra["objects_px_median"] = px.median().item() if len(px) else float("nan")
         if gates:  # how far the plan trusts the (object, goal) moves, on average
             gate = torch.cat(gates).mean(0)
             extra["object_gate"], extra["goal_gate"] = gate[0].item(), gate[1].item()

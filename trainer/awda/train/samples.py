@@ -159,21 +159,46 @@ def scene_delta(
     }
 
 
+def object_labels(
+    demo: Trajectory, target: Trajectory, objects: ScenePoints, k: int
+) -> dict[str, torch.Tensor]:
+    """Where each of the scene's k objects starts in the demo's scene and in the target's:
+    "objects_xyz" [2k, 3] (then, now) and "objects_known" (0 where either is unlabelled)."""
+    then = objects.get(scene_points.key(demo.task, demo.seed))
+    now = objects.get(scene_points.key(target.task, target.seed))
+    if then is None or now is None:
+        return {"objects_xyz": torch.zeros(2 * k, 3), "objects_known": torch.tensor(0.0)}
+    if len(then) != k or len(now) != k:
+        raise ValueError(f"model.object_maps is {k} but the data label {len(then)} objects")
+    xyz = np.concatenate((then, now)).astype(np.float32)
+    return {"objects_xyz": torch.from_numpy(xyz), "objects_known": torch.tensor(1.0)}
+
+
 def scene_labels(
-    store: TrajectoryStore, demo_store: TrajectoryStore | None, split: str
+    store: TrajectoryStore, demo_store: TrajectoryStore | None, split: str, kind: str = "scene"
 ) -> ScenePoints:
-    """Object and goal start points of the expert variations of one split (measured once
-    where the task's family can, then read from each data root). With another robot's
-    demos, the demos' variations come from their own root: a family records its points
-    in the base frame its robots share (pick-place), or records none."""
+    """Object and goal start points (or with kind "objects" every object's) of the expert
+    variations of one split (measured once where the task's family can, then read from
+    each data root). With another robot's demos, the demos' variations come from their
+    own root: a family records its points in the base frame its robots share
+    (pick-place), or records none."""
     points: ScenePoints = {}
     for s in (store,) if demo_store is None else (demo_store, store):
         variations: dict[str, set[int]] = {}
         for e in s.entries(split=split, origin="expert"):
             variations.setdefault(e.task, set()).add(e.seed)
         if variations:
-            points.update(scene_points.ensure(s.root, variations))
+            points.update(scene_points.ensure(s.root, variations, kind))
     return points
+
+
+def _object_labels(
+    store: TrajectoryStore, demo_store: TrajectoryStore | None, split: str, cfg: Config
+) -> ScenePoints:
+    """Every object's start points where the model has object heatmaps, else none."""
+    if not cfg.model.object_maps:
+        return {}
+    return scene_labels(store, demo_store, split, kind="objects")
 
 
 def _sample(
@@ -183,8 +208,10 @@ def _sample(
     cfg: Config,
     rng: np.random.Generator | None,
     points: ScenePoints | None = None,
+    objects: ScenePoints | None = None,
 ) -> dict[str, Any]:
-    """One sample; rng None: no augmentation, middle-of-bracket frames."""
+    """One sample; rng None: no augmentation, middle-of-bracket frames. `points`: object
+    and goal labels; `objects`: every object's (read with `model.object_maps`)."""
     m = cfg.model
     idx = bracket_indices(len(demo.frames), m.frames, rng)
     camera = target.camera.astype(np.float64)
@@ -211,7 +238,9 @@ def _sample(
     else:
         demo_frames = to_uint8(resize(to_float(demo.frames[idx]), m.image_size))
         obs = to_uint8(resize(to_float(target.frames[:1]), m.image_size))
+    k = m.object_maps
     return {
+        **(object_labels(demo, target, objects or {}, k) if k else {}),
         "demo": torch.from_numpy(demo_frames),
         "obs": torch.from_numpy(obs[0]),
         "camera": torch.from_numpy(camera),
@@ -260,6 +289,7 @@ class TrainPairs(torch.utils.data.Dataset):
             raise ValueError(f"{store.root}: no training task with demos of 2 variations")
         self.task_names = list(self.tasks)
         self.points = scene_labels(store, demo_store, "train")
+        self.objects = _object_labels(store, demo_store, "train", cfg)
         self.bad = 0
 
     def __len__(self) -> int:
@@ -281,11 +311,11 @@ class TrainPairs(torch.utils.data.Dataset):
     def _draw(self, rng: np.random.Generator) -> dict[str, Any]:
         if self.synth and rng.random() < self.cfg.data.ts_fraction:
             traj = self.cache.get(self.synth[rng.integers(len(self.synth))])
-            return _sample(traj, traj, TS_HEAD, self.cfg, rng, self.points)
+            return _sample(traj, traj, TS_HEAD, self.cfg, rng, self.points, self.objects)
         task = self.task_names[rng.integers(len(self.task_names))]
         demo, target = draw_pair(self.demos[task], self.tasks[task], rng)
         pair = self.cache.get(demo), self.cache.get(target)
-        return _sample(*pair, TASK_HEAD, self.cfg, rng, self.points)
+        return _sample(*pair, TASK_HEAD, self.cfg, rng, self.points, self.objects)
 
     def summary(self) -> dict[str, Any]:
         """Data counts for the manifest."""
@@ -318,6 +348,7 @@ class FixedPairs(torch.utils.data.Dataset):
         tasks = _pairable(by_task, demo_by_task)
         rng = np.random.default_rng(seed)
         self.points = scene_labels(store, demo_store, split) if tasks else {}
+        self.objects = _object_labels(store, demo_store, split, cfg) if tasks else {}
         self.pairs: list[tuple[Entry, Entry]] = []
         for i in range(count if tasks else 0):  # round robin over tasks: every task counts
             task = tasks[i % len(tasks)]
@@ -329,7 +360,7 @@ class FixedPairs(torch.utils.data.Dataset):
     def __getitem__(self, index: int) -> dict[str, Any]:
         demo, target = self.pairs[index]
         pair = self.demo_store.load(demo), self.store.load(target)
-        return _sample(*pair, TASK_HEAD, self.cfg, None, self.points)
+        return _sample(*pair, TASK_HEAD, self.cfg, None, self.points, self.objects)
 
 
 class StepBatches(torch.utils.data.Sampler):

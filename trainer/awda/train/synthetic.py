@@ -104,9 +104,10 @@ def make_trajectory(
 def write_dataset(
     root: str | Path, tasks: int = 4, train: int = 6, val: int = 2, synth: int = 4, size: int = 48
 ) -> Path:
-    """Write a small synthetic store: train/val expert trajectories per task, TS, eval."""
+    """Write a small synthetic store: train/val expert trajectories per task, TS, eval;
+    the scene labels and, for `model.object_maps=1`, the one object's as every object's."""
     root = Path(root)
-    starts = {}
+    starts: dict[str, np.ndarray] = {}
     for task in range(tasks):
         for i in [*range(train), *range(1000, 1000 + val)]:
             split = "train" if i < 1000 else "val"
@@ -117,4 +118,5 @@ def write_dataset(
     for i in range(2):  # an "eval" pool of one unseen task
         save_trajectory(make_trajectory(tasks, 3000 + i, "eval", size), root)
     scene_points.write(root, starts)
+    scene_points.write(root, {k: v[:1] for k, v in starts.items()}, kind="objects")
     return root

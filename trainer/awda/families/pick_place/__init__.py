@@ -37,6 +37,12 @@ def scene_points(task: str, seeds: list[int]) -> dict[int, np.ndarray]:
     return measure(task, seeds)
 
 
+def object_points(task: str, seeds: list[int]) -> dict[int, np.ndarray]:
+    from awda.families.pick_place.scene_points import measure_objects
+
+    return measure_objects(task, seeds)
+
+
 def scene_objects(scene: Scene) -> np.ndarray:
     from awda.families.pick_place.scene_points import scene_objects as read
 
@@ -73,5 +79,6 @@ FAMILY = Family(
     packages=("robosuite",),
     default_workers=1,
     scene_points=scene_points,  # in the base frame both robots share
+    object_points=object_points,
     scene_objects=scene_objects,
 )
