@@ -171,3 +171,11 @@ def test_object_maps_stay_out_of_the_exported_graph(tmp_path) -> None:
         graphs.append(onnx.load(str(tmp_path / f"o{k}.onnx")).graph)
     assert [n.op_type for n in graphs[0].node] == [n.op_type for n in graphs[1].node]
     assert len(graphs[0].initializer) == len(graphs[1].initializer)
+
+
+def test_object_select_exports_the_maps_and_matches_torch(tmp_path) -> None:
+    """With object_select the held kind's map feeds MovedHead: in the graph, and exact."""
+    cfg = {**CFG.__dict__, "readout": "demo_path", "displacement": "moved", "moved_cue": True}
+    net = WaypointNet(ModelConfig(**{**cfg, "object_maps": 4, "object_select": True})).eval()
+    report = export_onnx(net, tmp_path / "s.onnx", read_manifest(_export(tmp_path)[1]))
+    assert report["max_abs_error"] <= 1e-4

@@ -80,9 +80,9 @@ def test_bf16_auto_follows_the_cpu_and_other_words_are_refused(monkeypatch) -> N
 
 def test_settings_added_later_keep_older_runs_resumable() -> None:
     """A run from before `ema`, `lr_decay`, `augment.zoom_out`, `model.moved_cue`,
-    `loss.heatmap_weight`, `loss.attr_from`, `augment.shared_colour`, `model.object_maps`
-    and `loss.objects_weight` existed has the same key while they are off; turning one on
-    is another run."""
+    `loss.heatmap_weight`, `loss.attr_from`, `augment.shared_colour`, `model.object_maps`,
+    `model.object_select` and `loss.objects_weight` existed has the same key while they
+    are off; turning one on is another run."""
     import hashlib
     import json
 
@@ -97,6 +97,7 @@ def test_settings_added_later_keep_older_runs_resumable() -> None:
     d["augment"].pop("shared_colour")
     d["model"].pop("moved_cue")
     d["model"].pop("object_maps")
+    d["model"].pop("object_select")
     d["loss"].pop("heatmap_weight")
     d["loss"].pop("attr_from")
     d["loss"].pop("objects_weight")

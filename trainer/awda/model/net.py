@@ -9,7 +9,7 @@ from awda.model.attention import NonLocalBlock, frame_causal_mask, sinusoidal_en
 from awda.model.config import ModelConfig
 from awda.model.demo_path import FramePointHead, MovedHead, displacement, grasp_cue
 from awda.model.heads import build_heads
-from awda.model.object_maps import ObjectMapsHead
+from awda.model.object_maps import ObjectMapsHead, demo_object_map
 from awda.model.trunks import build_trunk
 
 
@@ -101,8 +101,11 @@ class WaypointNet(nn.Module):
             cue = None
             if self.moved.cue:  # the demo's frames are all but the last (o1)
                 cue = grasp_cue(out["points"][:, :-1], self.moved.grid, self.moved.up.size[0])
+            selected = None
+            if self.moved.select:  # the cue is there: object_select needs moved_cue
+                selected = demo_object_map(out["object_maps"], cue)
             out["scene"], gate, out["scene_maps"] = self.moved(
-                f[:, 0], c[:, 0], f[:, -1], c[:, -1], cue
+                f[:, 0], c[:, 0], f[:, -1], c[:, -1], cue, selected
             )
             if gate is not None:
                 out["gate"] = gate

@@ -42,6 +42,7 @@ LATER_KEYS = {
     "loss.attr_from": "end",
     "augment.shared_colour": False,
     "model.object_maps": 0,
+    "model.object_select": False,
     "loss.objects_weight": 1.0,
 }
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
