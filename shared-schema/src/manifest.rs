@@ -57,6 +57,21 @@ pub struct DataSummary {
     pub heldout_tasks: Vec<String<MAX_NAME_LEN>, MAX_HELDOUT_TASKS>,
 }
 
+/// Which waypoint's attributes the trained polyline's segments carry (the trainer's
+/// `loss.attr_from`); it says where a grasp expects its object.
+#[derive(Serialize, Deserialize, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AttributeTiming {
+    /// The segment into a waypoint carries that waypoint's attributes (the paper's): the
+    /// object lies about half way along the segment into the first "on" waypoint.
+    #[default]
+    #[serde(rename = "end")]
+    End,
+    /// The segment out of a waypoint carries its attributes: the object is at the first
+    /// "on" waypoint itself.
+    #[serde(rename = "start")]
+    Start,
+}
+
 /// Everything the runtime must know about a model file.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 pub struct Manifest {
@@ -92,4 +107,7 @@ pub struct Manifest {
     pub config_hash: String<MAX_ID_LEN>,
     /// Training data summary.
     pub data: DataSummary,
+    /// Attribute timing of the training targets; absent in older files (then `End`).
+    #[serde(default)]
+    pub attributes_from: AttributeTiming,
 }

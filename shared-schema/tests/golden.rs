@@ -8,7 +8,9 @@
 mod golden_messages;
 
 use awda_schema::limits::*;
-use awda_schema::manifest::{DType, DataSummary, Normalisation, TensorSpec, SCHEMA_VERSION};
+use awda_schema::manifest::{
+    AttributeTiming, DType, DataSummary, Manifest, Normalisation, TensorSpec, SCHEMA_VERSION,
+};
 use awda_schema::*;
 use golden_messages::golden_messages;
 use serde_json::{json, Value};
@@ -118,6 +120,7 @@ fn manifest() -> Manifest {
             .map(|t| (*t).try_into().unwrap())
             .collect(),
         },
+        attributes_from: AttributeTiming::End,
     }
 }
 
@@ -229,4 +232,16 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
         p.depth.min_component_pixels,
         profile().depth.min_component_pixels
     );
+}
+
+#[test]
+fn a_manifest_from_before_attributes_from_reads_as_the_papers_timing() {
+    let mut older = as_written(&manifest());
+    older.as_object_mut().unwrap().remove("attributes_from");
+    let read: Manifest = serde_json::from_value(older).unwrap();
+    assert_eq!(read.attributes_from, AttributeTiming::End);
+    let mut start = as_written(&manifest());
+    start["attributes_from"] = json!("start");
+    let read: Manifest = serde_json::from_value(start).unwrap();
+    assert_eq!(read.attributes_from, AttributeTiming::Start);
 }

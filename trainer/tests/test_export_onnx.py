@@ -40,6 +40,7 @@ KEYS = {
     "camera",
     "config_hash",
     "data",
+    "attributes_from",
 }
 
 

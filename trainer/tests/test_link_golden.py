@@ -82,3 +82,14 @@ def test_profile_older_than_the_support_fields_loads_with_defaults(tmp_path):
     depth = read_profile(tmp_path / "old.toml").depth
     assert (depth.support_fraction, depth.max_component_fraction) == (0.0, 1.0)
     assert depth.support_band == pytest.approx(0.01)
+
+
+def test_a_manifest_from_before_attributes_from_reads_as_the_papers_timing():
+    from awda.link.manifest import AttributeTiming
+
+    golden = json.loads((GOLDEN / "manifest.json").read_text())
+    older = {k: v for k, v in golden.items() if k != "attributes_from"}
+    assert Manifest.from_dict(older).attributes_from is AttributeTiming.END
+    start = Manifest.from_dict({**golden, "attributes_from": "start"})
+    assert start.attributes_from is AttributeTiming.START
+    assert start.to_dict()["attributes_from"] == "start"

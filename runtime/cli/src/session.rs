@@ -487,9 +487,13 @@ fn fresh_executor(profile: &RobotProfile, model: Option<&Model>) -> Executor {
         }
         None => TransitionTable::for_attributes([OBJECT_IN_GRIPPER, HAND_CLOSED]),
     };
-    Executor::new(
+    let mut exec = Executor::new(
         Limits::from_profile(profile),
         table,
         profile.eye_in_hand.intrinsics,
-    )
+    );
+    if let Some(m) = model {
+        exec.set_attribute_timing(m.manifest().attributes_from);
+    }
+    exec
 }

@@ -13,6 +13,7 @@ use crate::plan::{prepare_plan, PlanError, PreparedPlan};
 use crate::primitive::{Active, Hand, Limits, Outcome};
 use crate::safety::{finite3, hold, sanitise, Watchdog};
 use crate::table::{Transition, TransitionTable};
+use awda_schema::manifest::AttributeTiming;
 use awda_schema::message::{Command, EpisodeSummary, PlanReport, State};
 use awda_schema::{HoldReason, Intrinsics, Plan, Primitive, Status, Vec3};
 use heapless::Vec;
@@ -49,6 +50,7 @@ pub enum ExecutorEvent {
 pub struct Executor {
     lim: Limits,
     table: TransitionTable,
+    timing: AttributeTiming,
     localiser: Localiser,
     intrinsics: Intrinsics,
     plan: Option<PreparedPlan>,
@@ -82,6 +84,7 @@ impl Executor {
         Self {
             lim,
             table,
+            timing: AttributeTiming::End,
             localiser: Localiser::default(),
             intrinsics,
             plan: None,
@@ -147,6 +150,12 @@ impl Executor {
         self.watchdog.disarm();
     }
 
+    /// Where later plans' grasps expect their objects: the model's training convention
+    /// (its manifest's `attributes_from`); `End` until set.
+    pub fn set_attribute_timing(&mut self, timing: AttributeTiming) {
+        self.timing = timing;
+    }
+
     /// Sets the plan to execute (raised before grasps, clamped) and reports it.
     pub fn set_plan(&mut self, plan: &Plan) -> Result<PlanReport, PlanError> {
         let prepared = prepare_plan(
@@ -154,6 +163,7 @@ impl Executor {
             &self.table,
             self.lim.grasp.approach_raise,
             &self.lim.workspace,
+            self.timing,
         )?;
         let report = PlanReport {
             plan: prepared.plan.clone(),

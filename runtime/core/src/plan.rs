@@ -5,6 +5,7 @@ use crate::geometry::CameraModel;
 use crate::safety::clamp_point;
 use crate::table::{Transition, TransitionTable};
 use awda_schema::limits::MAX_PLAN_WAYPOINTS;
+use awda_schema::manifest::AttributeTiming;
 use awda_schema::profile::Workspace;
 use awda_schema::{AttributeMask, Plan, Vec3, Waypoint};
 use heapless::Vec;
@@ -124,12 +125,15 @@ pub fn grasp_point(from: Vec3, to: Vec3) -> Vec3 {
 
 /// Chooses each waypoint's transition (the robot starts with every attribute off),
 /// raises the waypoint before each grasp by `raise`, then clamps everything into the
-/// workspace. Refuses empty or non-finite plans.
+/// workspace. A grasp's object is expected where `timing` puts it: half way into the
+/// grasp's waypoint ([`grasp_point`]) for `End`, at the waypoint for `Start`. Refuses
+/// empty or non-finite plans.
 pub fn prepare_plan(
     plan: &Plan,
     table: &TransitionTable,
     raise: f32,
     workspace: &Workspace,
+    timing: AttributeTiming,
 ) -> Result<PreparedPlan, PlanError> {
     if plan.waypoints.is_empty() {
         return Err(PlanError::Empty);
@@ -154,7 +158,9 @@ pub fn prepare_plan(
         // same capacity as the plan's waypoints
         let _ = out.transitions.push(t);
         let object = match (t, i.checked_sub(1)) {
-            (Transition::Grasp, Some(j)) => grasp_point(plan.waypoints[j].position, w.position),
+            (Transition::Grasp, Some(j)) if timing == AttributeTiming::End => {
+                grasp_point(plan.waypoints[j].position, w.position)
+            }
             _ => w.position,
         };
         let _ = out.grasp_points.push(clamp_point(object, workspace).0);

@@ -3,6 +3,7 @@
 mod common;
 
 use awda_core::{plan_from_output, CameraModel, ExecutorEvent};
+use awda_schema::manifest::AttributeTiming;
 use awda_schema::message::{Command, State};
 use awda_schema::{AttributeMask, CameraMatrix, HoldReason, Plan, Primitive, Status, Waypoint};
 use common::{executor, executor_with_hand, executor_with_retries, profile, Block, SimRobot};
@@ -647,7 +648,8 @@ fn a_grasp_expects_its_object_half_way_along_the_segment_into_it() {
         ([0.3, 0.6, 0.1], 1), // grasp from waypoint 1: half way, at the lower end
     ]);
     let ws = profile().workspace;
-    let prepared = prepare_plan(&p, &TransitionTable::object_in_gripper(1, 0), 0.15, &ws).unwrap();
+    let table = TransitionTable::object_in_gripper(1, 0);
+    let prepared = prepare_plan(&p, &table, 0.15, &ws, AttributeTiming::End).unwrap();
     let points = &prepared.grasp_points;
     assert_eq!(points.len(), 3);
     assert_eq!(points[0], [0.0, 0.7, 0.05]);
@@ -658,4 +660,8 @@ fn a_grasp_expects_its_object_half_way_along_the_segment_into_it() {
     );
     // from the waypoint as the plan gave it, not as raised for the approach
     assert!(dist(points[2], [0.2, 0.7, 0.1]) < 1e-6, "{:?}", points[2]);
+    // a model trained with `attr_from: start` grasps at the "on" waypoint itself
+    let start = prepare_plan(&p, &table, 0.15, &ws, AttributeTiming::Start).unwrap();
+    assert_eq!(start.grasp_points[2], [0.3, 0.6, 0.1]);
+    assert_eq!(start.plan, prepared.plan, "only the expected object moves");
 }

@@ -20,6 +20,7 @@ def build_manifest(
     config_hash: str,
     attributes: list[str],
     data: dict[str, Any],
+    attributes_from: str = "end",
 ) -> dict[str, Any]:
     """The manifest as a plain JSON-able dict, keys exactly as the Rust type has them."""
     t, s, k = cfg.frames, cfg.image_size, cfg.attributes
@@ -50,6 +51,7 @@ def build_manifest(
             "synthesized": int(data.get("synthesized", 0)),
             "heldout_tasks": list(data.get("heldout_tasks", [])),
         },
+        "attributes_from": attributes_from,  # the loss's `attr_from`
     }
 
 

@@ -68,6 +68,7 @@ def _manifest(cfg: Any, state: dict, model_id: str, camera: np.ndarray) -> dict[
         config_hash=state["config_hash"],
         attributes=ATTRIBUTE_NAMES[: cfg.model.attributes],
         data=state.get("data", {}),
+        attributes_from=cfg.loss.attr_from,
     )
 
 

@@ -26,6 +26,14 @@ class DType(enum.Enum):
     F32 = "f32"
 
 
+class AttributeTiming(enum.Enum):
+    """Which waypoint's attributes the training polyline's segments carry (`loss.attr_from`):
+    where a grasp expects its object."""
+
+    END = "end"  # the paper's: half way along the segment into the first "on" waypoint
+    START = "start"  # at the first "on" waypoint itself
+
+
 @dataclass(frozen=True)
 class TensorSpec:
     """A graph input or output with its static shape."""
@@ -73,6 +81,7 @@ class Manifest:
     camera: Annotated[tuple[tuple[float, ...], ...], Seq(Seq(F64, length=4), length=4)]
     config_hash: Annotated[str, Str(MAX_ID_LEN)]
     data: DataSummary
+    attributes_from: AttributeTiming = AttributeTiming.END  # absent in older files
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON object, as Rust's serde writes it."""
