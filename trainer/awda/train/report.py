@@ -70,7 +70,9 @@ def split_figures(model: Any, cfg: Any, split: str, pairs: int, mean_point: torc
         plan = select_head(out["plan"], batch["head"])
         a, b = SETS[-1]
         pts = to_robot_frame(plan[:, a:b], batch["camera"])
-        preds.append(predicted_interaction(pts, before_on=True))
+        # where the plan grasps: the waypoint before the first "on" one under the paper's
+        # timing, that waypoint itself with `attr_from: start`
+        preds.append(predicted_interaction(pts, before_on=cfg.loss.attr_from == "end"))
         gts.append(batch["interaction"])
         copies.append(batch["demo_interaction"])
         cams.append(batch["camera"])
@@ -104,9 +106,10 @@ def training_mean_point(cfg: Any, pairs: int = 200) -> torch.Tensor:
     return points.mean(0)
 
 
-def learning_curve(run: Path, out: Path) -> None:
-    """PNG: val/eval interaction point within 10 cm (solid) and soft-DTW / 2 (thin)
-    against training minutes; drawn with Pillow (no plotting library in the pins)."""
+def learning_curve(run: Path, out: Path, before_on: bool = True) -> None:
+    """PNG: val/eval interaction point within 10 cm (solid; the waypoint before the first
+    "on" with `before_on`, else that waypoint) and soft-DTW / 2 (thin) against training
+    minutes; drawn with Pillow (no plotting library in the pins)."""
     from PIL import Image, ImageDraw
 
     minutes = _minutes_by_step(run / "train.csv")
@@ -114,7 +117,8 @@ def learning_curve(run: Path, out: Path) -> None:
     for split, colour in (("val", (30, 100, 200)), ("eval", (220, 90, 30))):
         rows = _rows(run / f"{split}.csv")
         x = [minutes.get(int(r["step"]), 0.0) for r in rows]
-        series[split] = (colour, x, [float(r["within_10cm_before_on"]) for r in rows])
+        key = "within_10cm_before_on" if before_on else "within_10cm"
+        series[split] = (colour, x, [float(r[key]) for r in rows])
         series[f"{split} sdtw/2"] = (colour, x, [float(r["soft_dtw"]) / 2 for r in rows])
     w, h, pad = 640, 360, 48
     img = Image.new("RGB", (w, h), "white")
@@ -229,7 +233,7 @@ def write_report(
     model.eval()
     mean_point = training_mean_point(cfg)
     figures = {s: split_figures(model, cfg, s, pairs, mean_point) for s in ("val", "eval")}
-    learning_curve(run, run / "learning_curve.png")
+    learning_curve(run, run / "learning_curve.png", before_on=cfg.loss.attr_from == "end")
     path = Path(out) if out else run / "report.md"
     path.write_text(to_markdown(run, ckpt, int(state["step"]), figures, weights))
     return path
