@@ -47,8 +47,9 @@ class ModelConfig:
     # (`loss.objects_weight`): the features learn what each object looks like, which the
     # moved head's cue compares across the two scenes. Training only: not in the graph.
     object_maps: int = 0
-    # object_maps and moved_cue only: MovedHead also reads o1's map of the kind found under
-    # the demo's grasp cue (model/object_maps.py); the maps then are in the graph.
+    # object_maps and "moved" only: the kind that moved most between the demo's first and
+    # last frames is the demo's object; its maps in demo frame 0 and o1 give MovedHead's
+    # "object then" and "object now" (model/object_maps.py). The maps are then in the graph.
     object_select: bool = False
     # Fixed (not data-derived) so held-out tasks can never leak into them.
     mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])

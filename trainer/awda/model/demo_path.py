@@ -95,7 +95,6 @@ class MovedHead(nn.Module):
         super().__init__()
         self.cue, self.select = cue, select
         extra = 1 + fine if cue else 0  # the blob, and o1's fine map times the descriptor
-        extra += 1 if select else 0  # o1's map of the held kind (`demo_object_map`)
         self.net = nn.Sequential(
             nn.Conv2d(3 * fine + 2 * coarse + extra, self.HIDDEN, 1),
             nn.ReLU(inplace=True),
@@ -120,12 +119,13 @@ class MovedHead(nn.Module):
         fine1: torch.Tensor,
         coarse1: torch.Tensor,
         cue: torch.Tensor | None = None,
-        selected: torch.Tensor | None = None,
+        chosen: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor]:
         """Maps of demo frame 0 (fine0 [N, Cf, h, w], coarse0 [N, Cc, h', w']) and of o1,
-        with `cue` the grasp blob [N, h*w] and with `select` o1's map of the held kind
-        [N, h*w] -> (points [N, 4, 3], gate [N, 2] or None, the four heatmaps' logits
-        [N, 4, h*w])."""
+        with `cue` the grasp blob [N, h*w] and with `select` the chosen object's position
+        distributions [N, 2, h*w] (then, now: `object_maps.chosen_maps`), used in place of
+        this head's own -> (points [N, 4, 3], gate [N, 2] or None, the four heatmaps'
+        logits [N, 4, h*w])."""
         x = torch.cat((fine0, self.up(coarse0), fine1, self.up(coarse1), fine1 - fine0), 1)
         if self.cue:
             if cue is None:
@@ -134,13 +134,13 @@ class MovedHead(nn.Module):
             desc = (blob * fine0).sum((2, 3), keepdim=True)  # [N, Cf, 1, 1]
             # (the descriptor itself broadcast as channels trips tract's declutter pass)
             x = torch.cat((x, blob, fine1 * desc), 1)
-        if self.select:
-            if selected is None:
-                raise ValueError("this MovedHead needs o1's map of the held kind")
-            x = torch.cat((x, selected.view(-1, 1, *fine0.shape[2:]).to(fine0.dtype)), 1)
         hidden = self.net[:-1](x)
         out = self.net[-1](hidden).float().flatten(2)  # [N, 8, hw]
         p = torch.softmax(out[:, : self.POINTS], dim=2)
+        if self.select:
+            if chosen is None:
+                raise ValueError("this MovedHead needs the chosen object's maps")
+            p = torch.cat((chosen.float(), p[:, 2:]), 1)
         uv = p @ self.grid  # [N, 4, 2]
         w = (p * out[:, self.POINTS :]).sum(2, keepdim=True) + self.depth0  # [N, 4, 1]
         logits = out[:, : self.POINTS]

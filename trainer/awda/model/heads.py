@@ -47,8 +47,8 @@ def _demo_path(cfg: ModelConfig, channels: int, side: int, fine_channels: int) -
     if cfg.displacement_gate and not moved:
         raise ValueError("displacement_gate needs displacement: moved")
     select = cfg.object_select
-    if select and not (moved and cfg.moved_cue and cfg.object_maps):
-        raise ValueError("object_select needs displacement: moved, moved_cue and object_maps")
+    if select and not (moved and cfg.object_maps):
+        raise ValueError("object_select needs displacement: moved and object_maps")
     # built in this order (points, moved, readout): it fixes how the seed initialises
     # them, so a preset retrains the model its run recorded
     points = FramePointHead(fine_channels, channels, fine, fine, cfg.attributes)

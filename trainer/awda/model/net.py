@@ -9,7 +9,7 @@ from awda.model.attention import NonLocalBlock, frame_causal_mask, sinusoidal_en
 from awda.model.config import ModelConfig
 from awda.model.demo_path import FramePointHead, MovedHead, displacement, grasp_cue
 from awda.model.heads import build_heads
-from awda.model.object_maps import ObjectMapsHead, demo_object_map
+from awda.model.object_maps import ObjectMapsHead, chosen_maps, moved_kind
 from awda.model.trunks import build_trunk
 
 
@@ -93,19 +93,23 @@ class WaypointNet(nn.Module):
         points, maps = self.points.forward_maps(fine, x)
         out = {"points": points.view(b, n, -1), "point_maps": maps.view(b, n, -1)}
         f, c = fine.view(b, n, *fine.shape[1:]), x.view(b, n, *x.shape[1:])
+        chosen = None
         if self.objects is not None:
-            first_last = torch.stack((f[:, 0], f[:, -1]), 1).flatten(0, 1)
-            coarse = torch.stack((c[:, 0], c[:, -1]), 1).flatten(0, 1)
-            out["object_maps"] = self.objects(first_last, coarse).reshape(b, -1, maps.shape[-1])
+            # demo frame 0, o1, and (to choose the kind) the demo's last frame
+            which = [0, n - 1, n - 2]
+            fs = torch.stack([f[:, i] for i in which], 1).flatten(0, 1)
+            cs = torch.stack([c[:, i] for i in which], 1).flatten(0, 1)
+            every = self.objects(fs, cs).view(b, 3, -1, maps.shape[-1])  # [B, 3, K, hw]
+            out["object_maps"] = every[:, :2].flatten(1, 2)  # [B, 2K, hw]
+            if self.moved is not None and self.moved.select:
+                kind = moved_kind(every[:, 0], every[:, 2], self.objects.grid)
+                chosen = chosen_maps(every[:, :2], kind)
         if self.moved is not None:
             cue = None
             if self.moved.cue:  # the demo's frames are all but the last (o1)
                 cue = grasp_cue(out["points"][:, :-1], self.moved.grid, self.moved.up.size[0])
-            selected = None
-            if self.moved.select:  # the cue is there: object_select needs moved_cue
-                selected = demo_object_map(out["object_maps"], cue)
             out["scene"], gate, out["scene_maps"] = self.moved(
-                f[:, 0], c[:, 0], f[:, -1], c[:, -1], cue, selected
+                f[:, 0], c[:, 0], f[:, -1], c[:, -1], cue, chosen
             )
             if gate is not None:
                 out["gate"] = gate

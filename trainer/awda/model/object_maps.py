@@ -7,14 +7,17 @@ the same four objects in new places; the plan needs the one the demo handled, fo
 o1 by appearance. A single "object now" label per sample teaches that slowly; four
 labels per image, the same in every task, teach the trunk what each object looks like.
 Without `model.object_select` nothing reads these maps at run time, so the exported graph
-leaves them out; with it, MovedHead also gets o1's map of the kind the demo held
-(`demo_object_map`).
+leaves them out. With it, the kind that moved between the demo's first and last frames
+(`moved_kind`) is the demo's object, and its maps in demo frame 0 and o1 replace
+MovedHead's own "object then" and "object now" heatmaps.
 """
 
 from __future__ import annotations
 
 import torch
 from torch import nn
+
+from awda.model.demo_path import cell_centres
 
 
 class ObjectMapsHead(nn.Module):
@@ -30,18 +33,28 @@ class ObjectMapsHead(nn.Module):
             nn.Conv2d(self.HIDDEN, kinds, 3, 1, 1),
         )
         self.up = nn.Upsample(size=(height, width), mode="nearest")
+        self.register_buffer("grid", cell_centres(height, width), persistent=False)
 
     def forward(self, fine: torch.Tensor, coarse: torch.Tensor) -> torch.Tensor:
         return self.net(torch.cat((fine, self.up(coarse)), 1)).float().flatten(2)
 
 
-def demo_object_map(maps: torch.Tensor, cue: torch.Tensor) -> torch.Tensor:
-    """Object logits [N, 2K, h*w] (demo frame 0's K, then o1's) and the demo's grasp blob
-    over demo frame 0 [N, h*w] -> [N, h*w]: o1's maps mixed by how much of each kind lies
-    under the blob, so the held object's kind is looked up, not regressed. Scaled to mean
-    1 per cell (a conv input); nothing is detached, so the plan's loss also shapes the maps."""
-    k = maps.shape[1] // 2
-    where = torch.softmax(maps.float(), -1)  # each kind's position, per frame
-    held = (where[:, :k] * cue.unsqueeze(1)).sum(-1)  # [N, K]: each kind's overlap
-    kind = held / held.sum(-1, keepdim=True).clamp(min=1e-9)
-    return (kind.unsqueeze(-1) * where[:, k:]).sum(1) * maps.shape[-1]
+KIND_TEMPERATURE = 0.005  # (u, v) units (the image spans 2): a near-hard choice of kind
+
+
+def moved_kind(first: torch.Tensor, last: torch.Tensor, grid: torch.Tensor) -> torch.Tensor:
+    """Object logits [N, K, h*w] of the demo's first and last frames, over the cell centres
+    grid [h*w, 2] -> [N, K] weights of the kind that moved most during the demo: the demo
+    handles one object and leaves the others where they stood, so no grasp has to be read
+    from the tool. A choice, not a learnt quantity: no gradient flows through it."""
+    with torch.no_grad():
+        uv = [torch.softmax(m.float(), -1) @ grid for m in (first, last)]
+        moved = (uv[0] - uv[1]).norm(dim=-1)  # [N, K]
+        return torch.softmax(moved / KIND_TEMPERATURE, -1)
+
+
+def chosen_maps(maps: torch.Tensor, kind: torch.Tensor) -> torch.Tensor:
+    """Object logits [N, F, K, h*w] of F frames and kind weights [N, K] -> [N, F, h*w]:
+    each frame's position distribution of the chosen kind."""
+    where = torch.softmax(maps.float(), -1)
+    return (kind.view(kind.shape[0], 1, -1, 1) * where).sum(2)
