@@ -32,8 +32,13 @@ model:
   # four objects all move between two scenes: the head is told which one the demo took
   moved_cue: true
   attributes: 2
+  # a heatmap per object kind; the kind that moved during the demo is the demo's object,
+  # and its maps give the object's place then and now (docs/BENCHMARKS.md, session 32)
+  object_maps: 4
+  object_select: true
 augment:
   shared_geometry: true
+  shared_colour: true
   flip_h: 0.0
   flip_v: 0.0
 data:
@@ -44,6 +49,7 @@ data:
   cache_mb: 5000
   val_samples: 60
 loss:
+  attr_from: start  # the grasp is the first "on" waypoint; the manifest tells the runtime
   grip_weight: 1.0
   grip_pos_weight: 3.0
   delta_weight: 2.0
