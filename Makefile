@@ -89,7 +89,7 @@ test-e2e: setup test-rust
 
 demo: setup
 	$(CARGO) build --release -p awda-run
-	$(PY) -m awda.cli demo $(if $(TASK),--task $(TASK))
+	$(PY) -m awda.cli demo $(if $(FAMILY),--family $(FAMILY)) $(if $(TASK),--task $(TASK))
 
 # awda-run first: the run chooses its exported weights by closed-loop episodes (train/select.py).
 train: setup

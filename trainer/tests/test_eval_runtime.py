@@ -139,3 +139,18 @@ def test_ci_two_episode_model_evaluation(tmp_path):
     assert len(rows) == 2 and not any(is_fault(r["failure"]) for r in rows), rows
     assert all(r["plan"] and r["trace"] and r["summary"] for r in rows), rows
     assert summary["model"]["tasks"]["button-press-v3"]["episodes"] == 2
+
+
+def test_the_pick_place_demo_runs_its_shipped_model(tmp_path):
+    """`awda demo --family pick-place`: Sawyer demos made into the pool's own folder, the
+    Panda's profile, one episode through awda-run without a fault."""
+    from optional import ROBOSUITE, needs
+
+    needs(*ROBOSUITE)
+    from awda.eval.demo import SHIPPED, run_demo
+    from awda.eval.results import is_fault
+
+    shipped = SHIPPED["pick-place"]
+    row = run_demo(shipped.model, shipped.task, tmp_path, runtime=RUNTIME)
+    assert row["task"] == "pp-can-bin2" and not is_fault(row["failure"]), row
+    assert row["demo_path"].startswith(str(tmp_path / "pool" / "sawyer"))

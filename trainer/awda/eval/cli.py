@@ -132,12 +132,16 @@ def cmd_predict(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from awda.eval.demo import describe, run_demo
+    from awda.eval.demo import SHIPPED, describe, run_demo
     from awda.eval.results import is_fault
+    from awda.families import registry
 
+    shipped = SHIPPED[args.family]
+    suffix = registry.get(args.family).task_suffix
+    task = args.task or shipped.task
     row = run_demo(
-        Path(args.model),
-        args.task if args.task.endswith("-v3") else f"{args.task}-v3",
+        Path(args.model or shipped.model),
+        task if task.endswith(suffix) else f"{task}{suffix}",
         Path(args.out),
         seed=args.seed,
         record=Path(args.record) if args.record else None,
@@ -170,7 +174,7 @@ def cmd_golden(args: argparse.Namespace) -> int:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add `awda eval`, `awda predict`, `awda demo` and `awda golden`."""
-    from awda.eval.demo import DEFAULT_MODEL, DEFAULT_TASK
+    from awda.eval.demo import DEFAULT_MODEL, DEFAULT_TASK, SHIPPED
 
     d = subparsers.add_parser(
         "demo",
@@ -178,8 +182,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="The shipped model does one held-out task episode through awda-run.",
         epilog=DEMO_EXIT_STATUS_HELP,
     )
-    d.add_argument("--model", default=str(DEFAULT_MODEL), help="ONNX model")
-    d.add_argument("--task", default=DEFAULT_TASK, help="held-out task")
+    d.add_argument(
+        "--family", default="metaworld", choices=sorted(SHIPPED), help="whose shipped model"
+    )
+    d.add_argument("--model", default=None, help="ONNX model (default: the family's)")
+    d.add_argument("--task", default=None, help="held-out task (default: the family's)")
     d.add_argument("--seed", type=int, default=0, help="picks the variation")
     d.add_argument("--out", default="out/demo", help="output folder")
     d.add_argument("--record", default=None, help="awda-run --record FILE of the episode")

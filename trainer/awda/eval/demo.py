@@ -6,25 +6,58 @@ demos of it are generated into the eval pool (held-out tasks are only ever demos
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from awda.eval.runtime_process import DEFAULT_PROFILE, REPO
+from awda.eval.runtime_process import REPO
 
-DEFAULT_MODEL = REPO / "models" / "metaworld-cpu.onnx"
-DEFAULT_TASK = "button-press-v3"
 POOL_DEMOS = 2
 
 
-def ensure_pool(root: Path, task: str, demos: int = POOL_DEMOS) -> None:
-    """Generates `demos` expert demos of `task` into the eval pool at `root` if missing."""
+@dataclass(frozen=True)
+class Shipped:
+    """A family's shipped model, the held-out task its demo runs, and how its demos are
+    made: the `awda data` arguments, and the pool's subfolder they land in."""
+
+    model: Path
+    task: str
+    data: tuple[str, ...]
+    demo_folder: str = ""
+
+
+SHIPPED = {
+    "metaworld": Shipped(
+        REPO / "models" / "metaworld-cpu.onnx",
+        "button-press-v3",
+        ("data", "metaworld", "--split", "eval", "--preset", "cpu"),
+    ),
+    # Sawyer demos, as the model was trained on; the Panda executes
+    "pick-place": Shipped(
+        REPO / "models" / "pick-place-cpu.onnx",
+        "pp-can-bin2",
+        ("data", "robosuite", "--robot", "sawyer", "--split", "eval", "--origin", "expert")
+        + ("--preset", "medium"),
+        "sawyer",
+    ),
+}
+DEFAULT_MODEL, DEFAULT_TASK = SHIPPED["metaworld"].model, SHIPPED["metaworld"].task
+
+
+def ensure_pool(root: Path, task: str, demos: int = POOL_DEMOS) -> Path:
+    """Generates `demos` expert demos of `task` into the eval pool at `root` if missing;
+    returns the folder that holds them (a data root)."""
     from awda.cli import main as awda_main
     from awda.data.storage import TrajectoryStore
+    from awda.families import registry
 
-    if root.is_dir() and len(TrajectoryStore(root).entries(split="eval", task=task)) >= demos:
-        return
-    args = ["data", "metaworld", "--split", "eval", "--preset", "cpu", "--tasks", task]
-    awda_main(args + ["--per-task", str(demos), "--workers", "1", "--out", str(root)])
+    shipped = SHIPPED[registry.of_task(task).name]
+    store = root / shipped.demo_folder
+    if store.is_dir() and len(TrajectoryStore(store).entries(split="eval", task=task)) >= demos:
+        return store
+    args = [*shipped.data, "--tasks", task, "--per-task", str(demos), "--workers", "1"]
+    awda_main([*args, "--out", str(root)])
+    return store
 
 
 def run_demo(
@@ -41,11 +74,11 @@ def run_demo(
     from awda.eval import results
     from awda.eval.evaluate import evaluate
     from awda.eval.runtime_process import find_runtime
+    from awda.families import registry
 
     if not model.is_file():
         raise FileNotFoundError(f"{model}: no model (train one with 'make train')")
-    pool = out / "pool"
-    ensure_pool(pool, task)
+    pool = ensure_pool(out / "pool", task)
     episode = out / "episode"
     (episode / "episodes.jsonl").unlink(missing_ok=True)  # a demo always runs afresh
     evaluate(
@@ -58,7 +91,7 @@ def run_demo(
         out=episode,
         data_root=pool,
         runtime=str(find_runtime(runtime)),
-        profile=str(DEFAULT_PROFILE),
+        profile=str(registry.of_task(task).profile),
         record=record,
         log=lambda _: None,
     )

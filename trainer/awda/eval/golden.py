@@ -38,8 +38,7 @@ def model_inputs(model: Path, pool: Path, task: str) -> tuple[np.ndarray, np.nda
     from awda.train.samples import bracket_indices
 
     man = read_manifest(manifest_path(model))
-    ensure_pool(pool, task)
-    store = TrajectoryStore(pool)
+    store = TrajectoryStore(ensure_pool(pool, task))
     first, second = (store.load(e).frames for e in store.entries(split="eval", task=task)[:2])
     clip = first[bracket_indices(len(first), man.frames, None)]
     return fit_images(clip, man.height)[None], fit_images(second[:1], man.height)
