@@ -158,9 +158,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 def cmd_golden(args: argparse.Namespace) -> int:
     from awda.eval.golden import GOLDEN_ROOT, regenerate
+    from awda.families import registry
 
-    def task(t: str) -> str:
-        return t if t.endswith("-v3") else f"{t}-v3"
+    def task(t: str) -> str:  # a bare Meta-World name gets its suffix
+        return t if t in registry.all_tasks() else f"{t}-v3"
 
     model = Path(args.model)
     try:

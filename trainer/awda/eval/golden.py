@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from awda.eval.runtime_process import DEFAULT_PROFILE, REPO
+from awda.eval.runtime_process import REPO
 
 GOLDEN_ROOT = REPO / "models" / "golden"
 
@@ -59,6 +59,7 @@ def make_golden(model: Path, task: str, oracle_task: str, work: Path) -> dict[st
     from awda.eval.demo import run_demo
     from awda.eval.evaluate import evaluate
     from awda.eval.runtime_process import find_runtime
+    from awda.families import registry
 
     demo, obs = model_inputs(model, work / "pool", task)
     waypoints = run_onnx(model, demo, obs).astype("<f4")
@@ -73,7 +74,7 @@ def make_golden(model: Path, task: str, oracle_task: str, work: Path) -> dict[st
         out=work / "oracle",
         data_root=None,
         runtime=str(find_runtime()),
-        profile=str(DEFAULT_PROFILE),
+        profile=str(registry.of_task(oracle_task).profile),
         pictures=False,
         record=work / "oracle.awdarec",
         log=lambda _: None,
