@@ -10,6 +10,7 @@ serves every task (the family shares its scene).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -44,21 +45,23 @@ def _scene(task: str) -> PickPlaceScene:
     return _SCENE[0]
 
 
-def measure(task: str, seeds: list[int]) -> dict[int, np.ndarray]:
-    """Seed -> [2, 3] (object, goal) for each variation of `task`."""
+def _each(
+    task: str, seeds: list[int], read: Callable[[PickPlaceScene], np.ndarray]
+) -> dict[int, np.ndarray]:
+    """Seed -> `read(scene)` after resetting the measuring scene to each variation."""
     scene = _scene(task)
     out = {}
     for seed in seeds:
         scene.reset(seed)
-        out[seed] = scene_objects(scene)
+        out[seed] = read(scene)
     return out
+
+
+def measure(task: str, seeds: list[int]) -> dict[int, np.ndarray]:
+    """Seed -> [2, 3] (object, goal) for each variation of `task`."""
+    return _each(task, seeds, scene_objects)
 
 
 def measure_objects(task: str, seeds: list[int]) -> dict[int, np.ndarray]:
     """Seed -> [4, 3] (every object, OBJECTS' order) for each variation of `task`."""
-    scene = _scene(task)
-    out = {}
-    for seed in seeds:
-        scene.reset(seed)
-        out[seed] = all_objects(scene)
-    return out
+    return _each(task, seeds, all_objects)
