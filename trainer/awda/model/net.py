@@ -95,13 +95,14 @@ class WaypointNet(nn.Module):
         f, c = fine.view(b, n, *fine.shape[1:]), x.view(b, n, *x.shape[1:])
         chosen = None
         if self.objects is not None:
-            # demo frame 0, o1, and (to choose the kind) the demo's last frame
-            which = [0, n - 1, n - 2]
+            select = self.moved is not None and self.moved.select
+            # demo frame 0, o1, and to choose the kind the demo's last frame
+            which = [0, n - 1, n - 2] if select else [0, n - 1]
             fs = torch.stack([f[:, i] for i in which], 1).flatten(0, 1)
             cs = torch.stack([c[:, i] for i in which], 1).flatten(0, 1)
-            every = self.objects(fs, cs).view(b, 3, -1, maps.shape[-1])  # [B, 3, K, hw]
+            every = self.objects(fs, cs).view(b, len(which), -1, maps.shape[-1])  # [B, F, K, hw]
             out["object_maps"] = every[:, :2].flatten(1, 2)  # [B, 2K, hw]
-            if self.moved is not None and self.moved.select:
+            if select:
                 kind = moved_kind(every[:, 0], every[:, 2], self.objects.grid)
                 chosen = chosen_maps(every[:, :2], kind)
         if self.moved is not None:
