@@ -9,7 +9,9 @@ Prints, over a run's fixed pairs, in pixels at the model's input size:
 - with object maps: each kind's soft-argmax against its label in o1, how often the kind
   that moved most during the demo (`object_maps.moved_kind`) is the task's object, and
   that kind's map in o1 against the object's label ("object now");
-- MovedHead's own "object now".
+- MovedHead's own "object now";
+- the plan's grasp waypoint (where "object in gripper" first turns on, or the waypoint
+  before it under the paper's timing) against the object now.
 
     python bench/object_choice.py --run runs/pp-s32-moved [--checkpoint F] [--split val]
 """
@@ -30,11 +32,13 @@ def _px(uv: torch.Tensor, label: torch.Tensor, size: int) -> torch.Tensor:
 
 
 @torch.no_grad()
-def measure(net, batch: dict, size: int) -> dict[str, torch.Tensor]:
+def measure(net, batch: dict, size: int, before_on: bool) -> dict[str, torch.Tensor]:
     """Per-sample pixel errors (and 0/1 hits) of one batch."""
     from awda.model.demo_path import cell_centres, grasp_cue
+    from awda.model.net import select_head
     from awda.model.object_maps import chosen_maps, moved_kind
-    from awda.model.waypoints import back_project, project
+    from awda.model.waypoints import SETS, back_project, project
+    from awda.train.metrics import predicted_interaction
 
     out = net(batch["demo"].float() / 255, batch["obs"].float() / 255, everything=True)
     cam, demo_pts = batch["camera"], out["points"][:, :-1]
@@ -59,6 +63,10 @@ def measure(net, batch: dict, size: int) -> dict[str, torch.Tensor]:
         ),
         "MovedHead object now": _px(out["scene"][:, 1, :2], now, size),
     }
+    a, b = SETS[-1]
+    plan = select_head(out["plan"], batch["head"])[:, a:b]
+    grasp = predicted_interaction(plan, before_on=before_on)
+    r["plan's grasp waypoint vs object now"] = _px(grasp[:, :2], now, size)
     if "object_maps" in out:
         k = out["object_maps"].shape[1] // 2
         labels = project(batch["objects_xyz"][:, k:].double(), cam)[..., :2]
@@ -110,7 +118,8 @@ def main() -> None:
     ds = FixedPairs(store, cfg, args.split, args.pairs, demo_store=demos)
     rows: dict[str, list[torch.Tensor]] = {}
     for batch in torch.utils.data.DataLoader(ds, batch_size=30):
-        for name, v in measure(net, batch, cfg.model.image_size).items():
+        before_on = cfg.loss.attr_from == "end"
+        for name, v in measure(net, batch, cfg.model.image_size, before_on).items():
             rows.setdefault(name, []).append(v)
     print(
         f"{args.run} {Path(ckpt).name}, {len(ds)} {args.split} pairs, {cfg.model.image_size} px"

@@ -81,8 +81,8 @@ def test_bf16_auto_follows_the_cpu_and_other_words_are_refused(monkeypatch) -> N
 def test_settings_added_later_keep_older_runs_resumable() -> None:
     """A run from before `ema`, `lr_decay`, `augment.zoom_out`, `model.moved_cue`,
     `loss.heatmap_weight`, `loss.attr_from`, `augment.shared_colour`, `model.object_maps`,
-    `model.object_select` and `loss.objects_weight` existed has the same key while they
-    are off; turning one on is another run."""
+    `model.object_select`, `loss.objects_weight` and `model.grasp_at_object` existed has
+    the same key while they are off; turning one on is another run."""
     import hashlib
     import json
 
@@ -98,6 +98,7 @@ def test_settings_added_later_keep_older_runs_resumable() -> None:
     d["model"].pop("moved_cue")
     d["model"].pop("object_maps")
     d["model"].pop("object_select")
+    d["model"].pop("grasp_at_object")
     d["loss"].pop("heatmap_weight")
     d["loss"].pop("attr_from")
     d["loss"].pop("objects_weight")
@@ -109,3 +110,4 @@ def test_settings_added_later_keep_older_runs_resumable() -> None:
     assert load_config("quick", ["loss.attr_from=start"]).resume_key() != older
     assert load_config("quick", ["augment.shared_colour=true"]).resume_key() != older
     assert load_config("quick", ["model.object_maps=4"]).resume_key() != older
+    assert load_config("quick", ["model.grasp_at_object=true"]).resume_key() != older

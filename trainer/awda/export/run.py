@@ -86,7 +86,9 @@ def export_run(
     real, camera = _real_inputs(cfg, 2)
     raw = "-raw" if weights == "raw" and "ema" in state else ""
     f16 = "-f16" if half else ""
-    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{raw}{f16}"
+    # the rule is on the outputs, so a run trained without it can be exported with it
+    grasp = "-grasp" if cfg.model.grasp_at_object else ""
+    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{grasp}{raw}{f16}"
     out = Path(out) if out else Path(run_dir) / "export" / f"{model_id}.onnx"
     report = export_onnx(net, out, _manifest(cfg, state, model_id, camera), real, half)
     report["checkpoint"] = state["path"]

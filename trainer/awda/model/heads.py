@@ -33,6 +33,8 @@ class Heads:
 def _paper(cfg: ModelConfig, channels: int, side: int, fine_channels: int) -> Heads:
     if cfg.object_maps:
         raise ValueError("object_maps needs the demo_path readout")
+    if cfg.grasp_at_object:
+        raise ValueError("grasp_at_object needs the demo_path readout")
     return Heads(
         WaypointReadout(
             channels, side, side, cfg.hidden, cfg.dropout, cfg.heads, cfg.waypoints, cfg.attributes
@@ -49,6 +51,8 @@ def _demo_path(cfg: ModelConfig, channels: int, side: int, fine_channels: int) -
     select = cfg.object_select
     if select and not (moved and cfg.object_maps):
         raise ValueError("object_select needs displacement: moved and object_maps")
+    if cfg.grasp_at_object and not moved:
+        raise ValueError("grasp_at_object needs displacement: moved")
     # built in this order (points, moved, readout): it fixes how the seed initialises
     # them, so a preset retrains the model its run recorded
     points = FramePointHead(fine_channels, channels, fine, fine, cfg.attributes)
