@@ -36,6 +36,9 @@ model:
   # and its maps give the object's place then and now (docs/BENCHMARKS.md, session 32)
   object_maps: 4
   object_select: true
+  # outside training the grasp waypoint goes on the chosen kind's "object now": 0.55 -> 0.81
+  # closed loop for the same weights (docs/BENCHMARKS.md, session 33)
+  grasp_at_object: true
 augment:
   shared_geometry: true
   shared_colour: true

@@ -137,11 +137,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     from awda.families import registry
 
     shipped = SHIPPED[args.family]
-    suffix = registry.get(args.family).task_suffix
-    task = args.task or shipped.task
     row = run_demo(
         Path(args.model or shipped.model),
-        task if task.endswith(suffix) else f"{task}{suffix}",
+        registry.normalise(args.task or shipped.task),
         Path(args.out),
         seed=args.seed,
         record=Path(args.record) if args.record else None,
@@ -160,10 +158,7 @@ def cmd_golden(args: argparse.Namespace) -> int:
     from awda.eval.golden import GOLDEN_ROOT, regenerate
     from awda.families import registry
 
-    def task(t: str) -> str:  # a bare Meta-World name gets its suffix
-        return t if t in registry.all_tasks() else f"{t}-v3"
-
-    model = Path(args.model)
+    model, task = Path(args.model), registry.normalise
     try:
         changed = regenerate(model, task(args.task), task(args.oracle_task), args.overwrite)
     except FileExistsError as e:
