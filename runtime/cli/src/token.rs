@@ -77,5 +77,6 @@ mod tests {
         std::fs::write(&f, "x".repeat(MAX_TOKEN_LEN + 1)).unwrap();
         assert!(load(Some(&f), None).unwrap_err().contains("at most"));
         assert!(load(Some(&dir.join("missing")), None).is_err());
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

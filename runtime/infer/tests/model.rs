@@ -26,9 +26,10 @@ fn golden() -> (Vec<u8>, Vec<u8>, Vec<f32>) {
     (read("demo.u8"), read("obs.u8"), out)
 }
 
-/// A fresh scratch folder for one test.
+/// A fresh scratch folder for one test, inside the build's target folder (emptied by
+/// the next run, not left in the system's temp folder).
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("awda-infer-{}-{name}", std::process::id()));
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("awda-infer-{name}"));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir

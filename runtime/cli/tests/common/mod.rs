@@ -40,8 +40,10 @@ pub fn model_path() -> PathBuf {
     root().join("tests/models/tiny-random.onnx")
 }
 
+/// A fresh scratch folder for one test, inside the build's target folder: each run
+/// empties it first, so runs do not pile folders up in the system's temp folder.
 pub fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("awda-run-{}-{name}", std::process::id()));
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("awda-run-{name}"));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
