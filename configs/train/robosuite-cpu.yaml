@@ -1,6 +1,6 @@
 # The pick-place family (robosuite): Sawyer demonstrations paired with Panda targets,
 # as in the paper. The Meta-World `cpu` model and schedule (demo-path readout, "what
-# moved" head, two attributes, 60 minutes, averaged weights) on the family's `medium`
+# moved" head, two attributes, averaged weights) on the family's `medium`
 # data, made with the view along the bins (families/pick_place/camera.py). Data first:
 #   awda data robosuite --split all --origin both --preset medium --out data/robosuite
 # (writes data/robosuite/{sawyer,panda}; Sawyer TS trajectories are not used).
@@ -9,7 +9,9 @@
 # probe tasks, so it is off here: the average is exported.
 preset: robosuite-cpu
 steps: 100000
-minutes: 60
+# 40: the shipped model's length (seeds 0 and 1: 0.81 and 0.71 closed loop); seed 0 trained
+# on to 60 minutes scored 0.73 (docs/BENCHMARKS.md, session 33)
+minutes: 40
 batch_size: 30
 lr: 5.0e-4
 ema: 0.995
