@@ -117,8 +117,8 @@ def main() -> None:
     store, demos = open_stores(cfg)
     ds = FixedPairs(store, cfg, args.split, args.pairs, demo_store=demos)
     rows: dict[str, list[torch.Tensor]] = {}
+    before_on = cfg.loss.attr_from == "end"  # where the runtime expects the grasp
     for batch in torch.utils.data.DataLoader(ds, batch_size=30):
-        before_on = cfg.loss.attr_from == "end"
         for name, v in measure(net, batch, cfg.model.image_size, before_on).items():
             rows.setdefault(name, []).append(v)
     print(
