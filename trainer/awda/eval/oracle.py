@@ -17,13 +17,13 @@ import torch
 
 from awda.eval.expert import Reference
 from awda.model.softdtw import soft_dtw
-from awda.model.waypoints import SETS, back_project, interpolate_set, project
+from awda.model.waypoints import ATTRIBUTE_ON as THRESHOLD
+from awda.model.waypoints import LABEL_SCALE, SETS, back_project, interpolate_set, project
 from awda.train.config import LossConfig
-from awda.train.loss import LABEL_SCALE, to_robot_frame
+from awda.train.loss import to_robot_frame
 from awda.train.samples import ground_truth
 
 GT_POINTS = 50  # as training (Config.gt_points)
-THRESHOLD = LABEL_SCALE / 2  # "on" above 0.1
 
 
 @dataclass(frozen=True)

@@ -6,9 +6,8 @@ from typing import Any
 
 from awda.link.manifest import SCHEMA_VERSION, Manifest
 from awda.model.config import ModelConfig
+from awda.model.waypoints import ATTRIBUTE_ON as ATTRIBUTE_THRESHOLD
 from awda.model.waypoints import EXPORTED_SET, SETS
-
-ATTRIBUTE_THRESHOLD = 0.1  # labels are 0.2 * attr, so "on" is above half of that
 
 
 def build_manifest(

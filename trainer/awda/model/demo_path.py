@@ -17,9 +17,7 @@ import torch
 from torch import nn
 
 from awda.model.readout import WaypointReadout
-from awda.model.waypoints import SETS
-
-LABEL_SCALE = 0.2  # attribute outputs are 0.2 * probability (awda.train.loss.LABEL_SCALE)
+from awda.model.waypoints import LABEL_SCALE, SETS
 
 
 def cell_centres(height: int, width: int) -> torch.Tensor:

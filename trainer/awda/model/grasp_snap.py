@@ -12,10 +12,7 @@ from __future__ import annotations
 
 import torch
 
-from awda.model.demo_path import LABEL_SCALE
-from awda.model.waypoints import SETS
-
-ON = LABEL_SCALE / 2  # a raw attribute output above this is "on" (the manifest's threshold)
+from awda.model.waypoints import ATTRIBUTE_ON, SETS
 
 
 def prefix_counts() -> torch.Tensor:
@@ -31,7 +28,7 @@ def snap_grasp(plan: torch.Tensor, point: torch.Tensor, counts: torch.Tensor) ->
     """plan [B, H, 15, 3 + k] (u, v, w, attributes), point [B, 3] (u, v, w), counts from
     `prefix_counts` -> the plan with each set's first "on" waypoint moved to `point`.
     Made of a comparison, a product and a clamp, so the rule exports as plain ONNX."""
-    on = (plan[..., 3] > ON).to(plan.dtype)  # [B, H, 15]
+    on = (plan[..., 3] > ATTRIBUTE_ON).to(plan.dtype)  # [B, H, 15]
     first = on * (2 - on @ counts.to(plan.dtype)).clamp(0, 1)  # 1 only where the count is 1
     first = first.unsqueeze(-1)  # a blend with weights 0 and 1: either value exactly
     uvw = (1 - first) * plan[..., :3] + first * point[:, None, None, :].to(plan.dtype)

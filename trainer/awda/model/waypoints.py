@@ -7,6 +7,10 @@ import torch
 # Slices of the 15 predicted waypoints: independent sets of 1, 2, 3, 4 and 5 waypoints.
 SETS: list[tuple[int, int]] = [(0, 1), (1, 3), (3, 6), (6, 10), (10, 15)]
 EXPORTED_SET = 5
+# Attribute outputs (and labels) are 0.2 x the probability, so a raw output is "on" above
+# 0.1: the threshold the manifest gives the runtime, and every reader of plans here.
+LABEL_SCALE = 0.2
+ATTRIBUTE_ON = LABEL_SCALE / 2
 
 
 def back_project(uvw: torch.Tensor, camera: torch.Tensor) -> torch.Tensor:

@@ -6,10 +6,8 @@ import torch
 
 from awda.model.demo_path import cell_centres, gaussian_blob
 from awda.model.softdtw import soft_dtw
-from awda.model.waypoints import SETS, back_project, interpolate_set, project
+from awda.model.waypoints import LABEL_SCALE, SETS, back_project, interpolate_set, project
 from awda.train.config import LossConfig
-
-LABEL_SCALE = 0.2  # attribute labels are 0.2 * attr, so "on" is a raw output above 0.1
 
 
 def to_robot_frame(pred: torch.Tensor, camera: torch.Tensor) -> torch.Tensor:

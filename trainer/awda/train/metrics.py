@@ -8,11 +8,11 @@ import torch
 
 from awda.model.demo_path import cell_centres
 from awda.model.net import WaypointNet, select_head
+from awda.model.waypoints import ATTRIBUTE_ON as THRESHOLD
 from awda.model.waypoints import SETS, back_project, project
 from awda.train.config import LossConfig
 from awda.train.loss import batch_point_loss, to_robot_frame, waypoint_loss
 
-THRESHOLD = 0.1  # the attribute is on above this raw value
 WITHIN = 0.10  # metres
 
 

@@ -8,10 +8,10 @@ import numpy as np
 import torch
 from PIL import Image, ImageDraw
 
+from awda.model.waypoints import ATTRIBUTE_ON as THRESHOLD
 from awda.model.waypoints import SETS, project
 
 SCALE = 3  # frames are small (48-112 px); enlarge so the marks are legible
-THRESHOLD = 0.1
 
 
 def _pixel(uv: np.ndarray, size: int) -> tuple[float, float]:
