@@ -182,11 +182,13 @@ def test_object_select_exports_the_maps_and_matches_torch(tmp_path) -> None:
     assert report["max_abs_error"] <= 1e-4
 
 
-def test_grasp_at_object_exports_and_matches_torch(tmp_path) -> None:
-    """The grasp rule (a comparison, a product, a clamp) is in the graph and exact; every
+@pytest.mark.parametrize("timing", ["start", "end"])
+def test_grasp_at_object_exports_and_matches_torch(tmp_path, timing: str) -> None:
+    """The grasp rule (comparisons, products, clamps) is in the graph and exact; every
     frame reads "held", so each set's first waypoint is snapped."""
     cfg = {**CFG.__dict__, "readout": "demo_path", "displacement": "moved"}
-    net = WaypointNet(ModelConfig(**{**cfg, "grasp_at_object": True})).eval()
+    rule = {"grasp_at_object": True, "grasp_timing": timing}
+    net = WaypointNet(ModelConfig(**{**cfg, **rule})).eval()
     with torch.no_grad():
         net.points.net[-1].bias[2] = 10.0
     report = export_onnx(net, tmp_path / "g.onnx", read_manifest(_export(tmp_path)[1]))

@@ -81,7 +81,8 @@ def test_bf16_auto_follows_the_cpu_and_other_words_are_refused(monkeypatch) -> N
 def test_settings_added_later_keep_older_runs_resumable() -> None:
     """A run from before `ema`, `lr_decay`, `augment.zoom_out`, `model.moved_cue`,
     `loss.heatmap_weight`, `loss.attr_from`, `augment.shared_colour`, `model.object_maps`,
-    `model.object_select`, `loss.objects_weight` and `model.grasp_at_object` existed has
+    `model.object_select`, `loss.objects_weight`, `model.grasp_at_object` and
+    `model.grasp_timing` existed has
     the same key while they are off; turning one on is another run."""
     import hashlib
     import json
@@ -99,6 +100,7 @@ def test_settings_added_later_keep_older_runs_resumable() -> None:
     d["model"].pop("object_maps")
     d["model"].pop("object_select")
     d["model"].pop("grasp_at_object")
+    d["model"].pop("grasp_timing")
     d["loss"].pop("heatmap_weight")
     d["loss"].pop("attr_from")
     d["loss"].pop("objects_weight")

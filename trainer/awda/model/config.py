@@ -51,10 +51,13 @@ class ModelConfig:
     # last frames is the demo's object; its maps in demo frame 0 and o1 give MovedHead's
     # "object then" and "object now" (model/object_maps.py). The maps are then in the graph.
     object_select: bool = False
-    # "moved" only, with `loss.attr_from: start`: outside training, each set's first
-    # waypoint where "object in gripper" turns on (the runtime's grasp) is put on
-    # MovedHead's "object now" (model/grasp_snap.py). No weights: a rule on the outputs.
+    # "moved" only: outside training, the plan is moved so that the runtime expects each
+    # set's first grasp at MovedHead's "object now" (model/grasp_snap.py). No weights: a
+    # rule on the outputs.
     grasp_at_object: bool = False
+    # Where the runtime expects a grasp's object: the loss's `attr_from`, copied here by
+    # TrainConfig.resolved() when the rule is on. Not a setting of its own.
+    grasp_timing: str = "start"
     # Fixed (not data-derived) so held-out tasks can never leak into them.
     mean: list[float] = field(default_factory=lambda: [0.485, 0.456, 0.406])
     std: list[float] = field(default_factory=lambda: [0.229, 0.224, 0.225])

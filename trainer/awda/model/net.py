@@ -8,7 +8,7 @@ from torch import nn
 from awda.model.attention import NonLocalBlock, frame_causal_mask, sinusoidal_encoding
 from awda.model.config import ModelConfig
 from awda.model.demo_path import FramePointHead, MovedHead, displacement, grasp_cue
-from awda.model.grasp_snap import prefix_counts, snap_grasp
+from awda.model.grasp_snap import set_matrices, snap_grasp
 from awda.model.heads import build_heads
 from awda.model.object_maps import ObjectMapsHead, chosen_maps, moved_kind
 from awda.model.trunks import build_trunk
@@ -45,7 +45,7 @@ class WaypointNet(nn.Module):
         self.objects: ObjectMapsHead | None = heads.objects
         self.readout: nn.Module = heads.readout
         if cfg.grasp_at_object:
-            self.register_buffer("grasp_counts", prefix_counts(), persistent=False)
+            self.register_buffer("grasp_mats", set_matrices(), persistent=False)
 
     def forward(
         self, demo: torch.Tensor, obs: torch.Tensor, everything: bool = False
@@ -84,7 +84,7 @@ class WaypointNet(nn.Module):
         moved = displacement(heads["scene"], heads.get("gate")) if "scene" in heads else None
         plan, delta = self.readout(heads["points"][:, :t], o1, moved)
         if self.cfg.grasp_at_object and not self.training:
-            plan = snap_grasp(plan, heads["scene"][:, 1], self.grasp_counts)
+            plan = snap_grasp(plan, heads["scene"][:, 1], self.grasp_mats, self.cfg.grasp_timing)
         return {"plan": plan, "delta": delta, **heads}
 
     def _frame_heads(

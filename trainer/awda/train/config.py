@@ -45,6 +45,7 @@ LATER_KEYS = {
     "model.object_select": False,
     "loss.objects_weight": 1.0,
     "model.grasp_at_object": False,
+    "model.grasp_timing": "start",
 }
 ABLATIONS = ("full", "no_adm", "no_ts", "single_head", "only_waypoints")
 
@@ -179,8 +180,8 @@ class Config:
             cfg.data.use_ts = False
         if self.ablation == "single_head":
             cfg.model.heads = 1
-        if cfg.model.grasp_at_object and cfg.loss.attr_from != "start":
-            raise ValueError("model.grasp_at_object needs loss.attr_from: start")
+        if cfg.model.grasp_at_object:
+            cfg.model.grasp_timing = cfg.loss.attr_from
         if self.bf16 == "auto":
             cfg.bf16 = bf16_pays()
         elif not isinstance(self.bf16, bool):
