@@ -32,6 +32,8 @@ pub enum InferError {
     BadInput(String),
     /// tract failed to optimise or run the graph.
     Tract(String),
+    /// This many threads were asked of a build without the `threads` feature.
+    SingleThreaded(usize),
 }
 
 impl fmt::Display for InferError {
@@ -67,6 +69,10 @@ impl fmt::Display for InferError {
             ),
             InferError::BadInput(e) => write!(f, "model input: {e}"),
             InferError::Tract(e) => write!(f, "tract: {e}"),
+            InferError::SingleThreaded(n) => write!(
+                f,
+                "{n} inference threads asked, but this awda-run was built without the `threads` feature (the deploy build runs tract on 1 thread)"
+            ),
         }
     }
 }

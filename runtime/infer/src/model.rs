@@ -48,7 +48,7 @@ impl Model {
                 std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
             ));
         }
-        set_threads(opts.threads);
+        set_threads(opts.threads)?;
         let name = path.to_string_lossy();
         let (manifest, typed, slots) =
             if name.ends_with(".nnef.tgz") || name.ends_with(".nnef.tar") || path.is_dir() {
@@ -175,13 +175,24 @@ impl std::fmt::Display for PredictError {
 
 impl std::error::Error for PredictError {}
 
-fn set_threads(threads: usize) {
+#[cfg(feature = "threads")]
+fn set_threads(threads: usize) -> Result<(), InferError> {
     use tract_linalg::multithread::{set_default_executor, Executor};
     set_default_executor(if threads > 1 {
         Executor::multithread(threads)
     } else {
         Executor::SingleThread
     });
+    Ok(())
+}
+
+/// Without rayon tract runs on the calling thread only: more is refused, not ignored.
+#[cfg(not(feature = "threads"))]
+fn set_threads(threads: usize) -> Result<(), InferError> {
+    match threads {
+        0 | 1 => Ok(()),
+        n => Err(InferError::SingleThreaded(n)),
+    }
 }
 
 type Loaded = (Manifest, TypedModel, [usize; 2]);

@@ -16,11 +16,10 @@ import numpy as np
 import torch
 
 from awda.eval.expert import Reference
-from awda.model.softdtw import soft_dtw
 from awda.model.waypoints import ATTRIBUTE_ON as THRESHOLD
-from awda.model.waypoints import LABEL_SCALE, SETS, back_project, interpolate_set, project
+from awda.model.waypoints import LABEL_SCALE, SETS, back_project, project
 from awda.train.config import LossConfig
-from awda.train.loss import to_robot_frame
+from awda.train.loss import set_loss, to_robot_frame
 from awda.train.samples import ground_truth
 
 GT_POINTS = 50  # as training (Config.gt_points)
@@ -54,11 +53,7 @@ def five_set_loss(
     cfg: LossConfig,
 ) -> torch.Tensor:
     """Training soft-DTW [B] of a 5-set pred [B, 5, 3 + k] (u, v, w, a raw)."""
-    scale = cfg.attr_weight / LABEL_SCALE
-    gt = torch.cat((target[..., :3], target[..., 3:] * (LABEL_SCALE * scale)), -1)
-    line = interpolate_set(to_robot_frame(pred, camera), start, cfg.points)
-    line = torch.cat((line[..., :3], line[..., 3:] * scale), -1)
-    return soft_dtw(line, gt, cfg.gamma)
+    return set_loss(to_robot_frame(pred, camera), start, target, cfg)
 
 
 def _init(ref: Reference, camera: torch.Tensor, k: int) -> torch.Tensor:

@@ -28,17 +28,23 @@ def waypoint_loss(
     target [B, P, 3 + k] (tcp, 0/1 attributes).
     """
     pts = to_robot_frame(pred, camera)
+    per_set = [set_loss(pts[:, a:b], start, target, cfg).mean() for a, b in SETS]
+    sets = torch.stack(per_set)
+    return sets.mean(), sets.detach()
+
+
+def set_loss(
+    pts: torch.Tensor, start: torch.Tensor, target: torch.Tensor, cfg: LossConfig
+) -> torch.Tensor:
+    """Soft-DTW [B] of one set's waypoints pts [B, n, 3 + k] (robot frame, raw attributes)
+    against target [B, P, 3 + k] (tcp, 0/1 attributes)."""
     # Both sides' attribute dims are scaled so that weight 0.2 is METHOD.md's loss exactly
     # while the meaning of the raw output (labels 0.2 * attr, threshold 0.1) never changes.
     scale = cfg.attr_weight / LABEL_SCALE
     gt = torch.cat((target[..., :3], target[..., 3:] * (LABEL_SCALE * scale)), -1)
-    per_set = []
-    for a, b in SETS:
-        line = interpolate_set(pts[:, a:b], start, cfg.points, cfg.attr_from)
-        line = torch.cat((line[..., :3], line[..., 3:] * scale), -1)
-        per_set.append(soft_dtw(line, gt, cfg.gamma).mean())
-    sets = torch.stack(per_set)
-    return sets.mean(), sets.detach()
+    line = interpolate_set(pts, start, cfg.points, cfg.attr_from)
+    line = torch.cat((line[..., :3], line[..., 3:] * scale), -1)
+    return soft_dtw(line, gt, cfg.gamma)
 
 
 def point_loss(
