@@ -6,9 +6,6 @@
 //! version) before it is optimised, so a mismatched, truncated or foreign file is
 //! refused with a message that says what is wrong. Inference runs once per episode.
 
-// the full build reads with every operator; it compiles this for its tests
-#[cfg_attr(feature = "onnx", allow(dead_code))]
-mod deploy_ops;
 pub mod error;
 pub mod graph;
 pub mod manifest;

@@ -310,16 +310,15 @@ fn load_nnef(path: &Path) -> Result<Loaded, InferError> {
     Ok((manifest, typed, slots))
 }
 
-/// tract's NNEF reader. With the ONNX reader: every tract-core operator and the ONNX
-/// operator set's (what `convert` may meet). The deploy build (no `onnx` feature) reads
-/// with the five `tract_core` operators our converted networks use ([`crate::deploy_ops`]),
-/// so the linker drops the rest of tract's operators, the FFT among them; an archive
-/// that needs another fails to load there, with tract's error naming it.
+/// tract's NNEF reader: its core operators and, in a build with the ONNX reader, the
+/// ONNX operator set's. The deploy build (no `onnx` feature) leaves the latter out, with
+/// the FFT and random-number code it brings: `awda-run convert` writes the shipped
+/// model with tract-core operators only (`extension tract_registry tract_core`); an
+/// archive whose operators need the ONNX set fails to load there, with tract's error.
 fn nnef_reader() -> tract_nnef::framework::Nnef {
+    let nnef = tract_nnef::nnef();
     #[cfg(feature = "onnx")]
-    let nnef = tract_nnef::nnef().with_onnx();
-    #[cfg(not(feature = "onnx"))]
-    let nnef = crate::deploy_ops::reader();
+    let nnef = nnef.with_onnx();
     nnef
 }
 
