@@ -11,8 +11,9 @@ attribute timing (`loss.attr_from`, the manifest's `attributes_from`):
 - "start": at each set's first waypoint where "object in gripper" is on; that waypoint
   is put on "object now".
 - "end" (the paper's): half way (in x, y) from the waypoint before it to it, at the lower
-  of the two, which is the one before. Both waypoints shift by one offset, so the
-  lift's shape stays; a set's first waypoint that is already "on" is put on the point.
+  of the two. The rule takes the one before as the lower (a plan that lifts after its
+  grasp) and shifts both by one offset, so the lift's shape stays; a set's first
+  waypoint that is already "on" is put on the point.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ def snap_grasp(
     lone = first.unsqueeze(-1) * (1 - has_prev)  # a first "on" that opens its set
     prev, first = prev.unsqueeze(-1), first.unsqueeze(-1)
     w_uv = 0.5 * (prev + first) * has_prev + lone  # x, y half way; alone, itself
-    w_w = prev + lone  # height: the lower one, the one before (or itself alone)
+    w_w = prev + lone  # depth: the one before, taken as the lower (or itself alone)
     weights = torch.cat((w_uv.expand(*w_uv.shape[:-1], 2), w_w), -1)
     expected = same @ (weights * uvw)  # [B, H, 15, 3]: every waypoint its set's value
     moved = uvw + (prev + first) * (p - expected)
