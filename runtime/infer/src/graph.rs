@@ -3,7 +3,7 @@
 
 use crate::error::InferError;
 use awda_schema::manifest::{DType, TensorSpec};
-use tract_nnef::prelude::*;
+use tract_core::prelude::*;
 #[cfg(feature = "onnx")]
 use tract_onnx::pb::tensor_shape_proto::dimension::Value as DimValue;
 #[cfg(feature = "onnx")]

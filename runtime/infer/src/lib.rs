@@ -10,6 +10,7 @@ pub mod error;
 pub mod graph;
 pub mod manifest;
 pub mod model;
+pub mod nnef;
 pub mod profile;
 
 pub use awda_schema::Manifest;

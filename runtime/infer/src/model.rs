@@ -10,7 +10,7 @@ use awda_core::{camera_differs, plan_from_output, CameraModel, PlanError};
 use awda_schema::manifest::ONNX_METADATA_KEY;
 use awda_schema::{CameraMatrix, Manifest, Plan};
 use std::path::{Path, PathBuf};
-use tract_nnef::prelude::*;
+use tract_core::prelude::*;
 #[cfg(feature = "onnx")]
 use tract_onnx::prelude::InferenceModelExt;
 #[cfg(feature = "onnx")]
@@ -296,9 +296,8 @@ fn load_nnef(path: &Path) -> Result<Loaded, InferError> {
         std::fs::read_to_string(&manifest_path).map_err(|e| InferError::Io(manifest_path, e))?;
     let manifest = parse_manifest(&text)?;
     check_manifest(&manifest)?;
-    let typed = nnef_reader()
-        .model_for_path(path)
-        .map_err(|e| InferError::NotAModel(path.to_path_buf(), format!("{e:#}")))?;
+    let typed =
+        read_nnef(path).map_err(|e| InferError::NotAModel(path.to_path_buf(), format!("{e:#}")))?;
     let (inputs, outputs) =
         typed_declared(&typed).map_err(|e| InferError::Tract(format!("{e:#}")))?;
     let slots = match_specs("input", &inputs, &manifest.inputs)?;
@@ -310,16 +309,21 @@ fn load_nnef(path: &Path) -> Result<Loaded, InferError> {
     Ok((manifest, typed, slots))
 }
 
-/// tract's NNEF reader: its core operators and, in a build with the ONNX reader, the
-/// ONNX operator set's. The deploy build (no `onnx` feature) leaves the latter out, with
-/// the FFT and random-number code it brings: `awda-run convert` writes the shipped
-/// model with tract-core operators only (`extension tract_registry tract_core`); an
-/// archive whose operators need the ONNX set fails to load there, with tract's error.
-fn nnef_reader() -> tract_nnef::framework::Nnef {
-    let nnef = tract_nnef::nnef();
+/// An NNEF archive or folder, read by the runtime's own reader ([`crate::nnef`]), which
+/// knows the operators `awda-run convert` writes for the project's models. A compressed
+/// archive (`.nnef.tgz`) goes to tract's full reader, which only a build with the ONNX
+/// reader has.
+fn read_nnef(path: &Path) -> TractResult<TypedModel> {
+    if !path.to_string_lossy().ends_with(".nnef.tgz") {
+        return crate::nnef::read(path);
+    }
     #[cfg(feature = "onnx")]
-    let nnef = nnef.with_onnx();
-    nnef
+    return tract_nnef::nnef().with_onnx().model_for_path(path);
+    #[cfg(not(feature = "onnx"))]
+    tract_core::internal::bail!(
+        "this awda-run reads uncompressed archives only: unpack it, or convert the ONNX \
+         model with `awda-run convert MODEL.onnx MODEL.nnef.tar`"
+    )
 }
 
 /// Index of a named input in the (checked) manifest.

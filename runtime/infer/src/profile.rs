@@ -4,9 +4,9 @@ use crate::error::InferError;
 use crate::model::Model;
 use std::collections::HashMap;
 use std::time::Instant;
-use tract_nnef::prelude::*;
-use tract_nnef::tract_core::ops::OpState;
-use tract_nnef::tract_core::plan::{eval, EvalContext};
+use tract_core::ops::OpState;
+use tract_core::plan::{eval, EvalContext};
+use tract_core::prelude::*;
 
 /// Time spent in one kind of operator.
 #[derive(Clone, Debug, PartialEq)]
