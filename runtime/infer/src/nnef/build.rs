@@ -19,7 +19,10 @@ use tract_core::ops::nn::{
     SoftmaxKind,
 };
 
-/// The NNEF and tract-core operators this reader wires.
+/// The NNEF and tract-core operators this reader wires: those `awda-run convert` writes
+/// for the project's models and for `tests/models/tiny-random.onnx`. Each one links its
+/// kernels for every element type (a comparison costs ~100 kB of the deploy binary), so
+/// none is here that no model uses.
 pub const KNOWN: &[&str] = &[
     "tract_core_external",
     "variable",
@@ -38,29 +41,18 @@ pub const KNOWN: &[&str] = &[
     "softmax",
     "sum_reduce",
     "max_reduce",
-    "min_reduce",
     "add",
     "sub",
     "mul",
-    "div",
     "min",
     "max",
-    "pow",
     "gt",
-    "ge",
-    "lt",
-    "le",
-    "eq",
-    "ne",
     "sigmoid",
-    "exp",
+    "tanh",
     "neg",
-    "abs",
     "recip",
     "sqrt",
-    "rsqrt",
     "square",
-    "tanh",
 ];
 
 /// Builds the model; `tensors` maps a variable's label to its data.
@@ -298,7 +290,7 @@ impl Builder<'_> {
             "slice" => self.slice(c),
             "concat" => self.concat(c),
             "softmax" => self.softmax(c),
-            "sum_reduce" | "max_reduce" | "min_reduce" => self.reduce(c),
+            "sum_reduce" | "max_reduce" => self.reduce(c),
             _ => bail!(
                 "operator `{op}` is not one this deploy reader knows ({}); load the model with \
                  a full build of awda-run",
@@ -677,18 +669,14 @@ impl Builder<'_> {
         };
         let x = self.value(a.need("input")?)?;
         let axes = usizes(a.need("axes")?)?;
-        let reducer = match c.op.as_str() {
-            "sum_reduce" => Reducer::Sum,
-            "max_reduce" => Reducer::Max,
-            _ => Reducer::Min,
+        let reducer = if c.op == "sum_reduce" {
+            Reducer::Sum
+        } else {
+            Reducer::Max
         };
         let y = self.wire(Reduce::new(axes.clone(), reducer), &[x])?;
-        let normalize = a
-            .get("normalize")
-            .map(boolean)
-            .transpose()?
-            .unwrap_or(false);
-        if c.op != "sum_reduce" || !normalize {
+        let normalize = a.get("normalize").map(boolean).transpose()?;
+        if reducer != Reducer::Sum || normalize != Some(true) {
             return Ok(y);
         }
         // A mean: the sum divided by how many items each output gathered.
@@ -753,38 +741,58 @@ impl Builder<'_> {
 }
 
 fn binary(op: &str) -> Option<Box<dyn BinMiniOp>> {
-    use ops::logic::{CompEq, CompGT, CompGTE, CompLT, CompLTE, CompNE};
-    use ops::math::{Add, Div, Max, Min, Mul, Pow, Sub};
+    use ops::math::{Add, Max, Min, Mul, Sub};
     Some(match op {
         "add" => Box::new(Add),
         "sub" => Box::new(Sub),
         "mul" => Box::new(Mul),
-        "div" => Box::new(Div),
         "min" => Box::new(Min),
         "max" => Box::new(Max),
-        "pow" => Box::new(Pow),
-        "gt" => Box::new(CompGT),
-        "ge" => Box::new(CompGTE),
-        "lt" => Box::new(CompLT),
-        "le" => Box::new(CompLTE),
-        "eq" => Box::new(CompEq),
-        "ne" => Box::new(CompNE),
+        "gt" => Box::new(ops::logic::CompGT),
         _ => return None,
     })
 }
 
 fn unary(op: &str) -> Option<ElementWiseOp> {
-    use ops::math::{abs, exp, neg, recip, rsqrt, sqrt, square, tanh};
+    use ops::math::{neg, recip, sqrt, square, tanh};
     Some(match op {
         "sigmoid" => ops::nn::sigmoid(),
-        "exp" => exp(),
+        "tanh" => tanh(),
         "neg" => neg(),
-        "abs" => abs(),
         "recip" => recip(),
         "sqrt" => sqrt(),
-        "rsqrt" => rsqrt(),
         "square" => square(),
-        "tanh" => tanh(),
         _ => return None,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wire(op: &str) -> String {
+        let graph = Graph {
+            extensions: vec![],
+            inputs: vec![],
+            outputs: vec!["y".into()],
+            body: vec![super::super::syntax::Assignment {
+                name: "y".into(),
+                value: Expr::Call(Call {
+                    op: op.into(),
+                    args: vec![],
+                }),
+            }],
+        };
+        format!("{:#}", build(&graph, &HashMap::new()).unwrap_err())
+    }
+
+    #[test]
+    fn every_known_operator_is_wired_and_no_other() {
+        for op in KNOWN {
+            let e = wire(op);
+            assert!(!e.contains("not one this deploy reader knows"), "{op}: {e}");
+            assert!(e.contains("needs its"), "{op} without arguments: {e}");
+        }
+        assert!(wire("deconv").contains("`deconv` is not one this deploy reader knows"));
+    }
 }
