@@ -152,3 +152,52 @@ fn damaged_archives_are_refused_with_a_reason() {
         "{deep}"
     );
 }
+
+/// Every number of the test model's graph text, replaced in turn by values a damaged or
+/// hostile file might hold, is read, optimised and run, or refused: never a panic.
+#[test]
+fn edited_numbers_are_refused_or_read_never_a_panic() {
+    let dir = scratch("edited");
+    let tar = dir.join("m.nnef.tar");
+    convert_to_nnef(&root().join("tests/models/tiny-random.onnx"), &tar).unwrap();
+    let unpacked = dir.join("m.nnef");
+    std::fs::create_dir_all(&unpacked).unwrap();
+    tar::Archive::new(std::fs::File::open(&tar).unwrap())
+        .unpack(&unpacked)
+        .unwrap();
+    let graph = unpacked.join("graph.nnef");
+    let text = std::fs::read_to_string(&graph).unwrap();
+    let body = text.find("graph network").unwrap();
+    // the integers of the body (axes, shapes, strides, padding), not the float constants
+    let bytes = text.as_bytes();
+    let numbers: Vec<(usize, usize)> = (body..bytes.len())
+        .filter(|&i| {
+            bytes[i].is_ascii_digit()
+                && !bytes[i - 1].is_ascii_alphanumeric()
+                && bytes[i - 1] != b'.'
+                && bytes[i - 1] != b'_'
+        })
+        .map(|i| {
+            (
+                i,
+                i + bytes[i..].iter().take_while(|b| b.is_ascii_digit()).count(),
+            )
+        })
+        .filter(|&(_, j)| bytes[j] != b'.' && bytes[j] != b'e')
+        .collect();
+    assert!(numbers.len() > 50, "{} integers", numbers.len());
+    let (mut read, mut refused) = (0, 0);
+    for &(i, j) in &numbers {
+        for v in ["-7", "0", "5", "100000"] {
+            std::fs::write(&graph, format!("{}{v}{}", &text[..i], &text[j..])).unwrap();
+            match nnef::read(&unpacked).and_then(|m| m.into_optimized()) {
+                Ok(m) => {
+                    read += 1;
+                    let _ = m.into_runnable().and_then(|p| p.run(inputs(p.model())));
+                }
+                Err(_) => refused += 1,
+            }
+        }
+    }
+    assert!(refused > 0 && read > 0, "read {read}, refused {refused}");
+}

@@ -138,6 +138,12 @@ fn ints(e: &Expr) -> TractResult<Vec<i64>> {
     }
 }
 
+/// A non-negative integer: an axis, a size, a stride.
+fn index(e: &Expr) -> TractResult<usize> {
+    let i = int(e)?;
+    usize::try_from(i).with_context(|| format!("{i} is negative"))
+}
+
 fn usizes(e: &Expr) -> TractResult<TVec<usize>> {
     ints(e)?
         .into_iter()
@@ -232,6 +238,19 @@ impl Builder<'_> {
 
     fn shape(&self, o: OutletId) -> TractResult<TVec<TDim>> {
         Ok(self.model.outlet_fact(o)?.shape.to_tvec())
+    }
+
+    fn rank(&self, o: OutletId) -> TractResult<usize> {
+        Ok(self.model.outlet_fact(o)?.rank())
+    }
+
+    /// Refuses axes outside `o`'s rank (tract would index past its shape).
+    fn check_axes(&self, o: OutletId, axes: &[usize]) -> TractResult<()> {
+        let rank = self.rank(o)?;
+        match axes.iter().find(|&&a| a >= rank) {
+            Some(a) => bail!("axis {a} of a rank-{rank} tensor"),
+            None => Ok(()),
+        }
     }
 
     fn cast_to(&mut self, o: OutletId, dt: DatumType) -> TractResult<OutletId> {
@@ -368,9 +387,11 @@ impl Builder<'_> {
             params: &["input"],
         };
         let x = self.value(a.need("input")?)?;
-        let axis = int(a.need("axis")?)? as usize;
+        let axis = index(a.need("axis")?)?;
+        self.check_axes(x, &[axis])?;
         let stride = int(a.need("stride")?)? as isize;
-        let modulo = int(a.need("modulo")?)? as usize;
+        ensure!(stride != 0, "a downsampling stride of 0");
+        let modulo = index(a.need("modulo")?)?;
         self.wire(
             Downsample {
                 axis,
@@ -431,11 +452,15 @@ impl Builder<'_> {
             .as_concrete()
             .context("a kernel of unknown shape")?
             .into();
-        let mut group = a.get("groups").map(int).transpose()?.unwrap_or(1) as usize;
+        let mut group = a.get("groups").map(index).transpose()?.unwrap_or(1);
         if group == 0 {
             group = ks[0];
         }
         let in_shape = self.shape(x)?;
+        ensure!(
+            ks.len() >= 3 && in_shape.len() == ks.len() && group > 0 && ks[0].is_multiple_of(group),
+            "a convolution of a {in_shape:?} input by a {ks:?} kernel in {group} groups"
+        );
         ensure!(
             in_shape[1] == (ks[1] * group).to_dim(),
             "convolution input has {} channels, its kernel {:?} with {group} groups",
@@ -453,9 +478,7 @@ impl Builder<'_> {
                 let pairs = p
                     .iter()
                     .map(|t| match t {
-                        Expr::Tuple(v) if v.len() == 2 => {
-                            Ok((int(&v[0])? as usize, int(&v[1])? as usize))
-                        }
+                        Expr::Tuple(v) if v.len() == 2 => Ok((index(&v[0])?, index(&v[1])?)),
                         other => bail!("a padding entry {other:?}, not a pair"),
                     })
                     .collect::<TractResult<Vec<_>>>()?;
@@ -472,12 +495,27 @@ impl Builder<'_> {
                 "only `constant` borders are read"
             );
         }
+        let (dilation, stride) = (list("dilation")?, list("stride")?);
+        let spatial = ks.len() - 2;
+        for v in [&dilation, &stride].into_iter().flatten() {
+            ensure!(
+                v.len() == spatial && !v.contains(&0),
+                "a convolution's strides and dilations are {spatial} positive numbers, not {v:?}"
+            );
+        }
+        if let PaddingSpec::Explicit(before, _) = &padding {
+            ensure!(
+                before.len() == spatial,
+                "{} padding pairs for {spatial} axes",
+                before.len()
+            );
+        }
         let spec = PoolSpec::new(
             DataFormat::NCHW,
             ks[2..].into(),
             padding,
-            list("dilation")?,
-            list("stride")?,
+            dilation,
+            stride,
             ks[1] * group,
             ks[0],
         );
@@ -501,7 +539,7 @@ impl Builder<'_> {
         };
         let rank = self.model.outlet_fact(x)?.rank();
         ensure!(
-            rank == self.model.outlet_fact(y)?.rank(),
+            rank >= 2 && rank == self.model.outlet_fact(y)?.rank(),
             "`matmul` of tensors of different ranks"
         );
         let axes =
@@ -524,7 +562,12 @@ impl Builder<'_> {
         };
         let x = self.value(a.need("input")?)?;
         let shape = self.shape(x)?;
-        let start = a.get("axis_start").map(int).transpose()?.unwrap_or(0) as usize;
+        let start = a.get("axis_start").map(index).transpose()?.unwrap_or(0);
+        ensure!(
+            start <= shape.len(),
+            "`reshape` from axis {start} of a rank-{}",
+            shape.len()
+        );
         let count = a.get("axis_count").map(int).transpose()?.unwrap_or(-1);
         let count = if count < 0 {
             shape.len() - start
@@ -550,6 +593,7 @@ impl Builder<'_> {
         }
         if let Some(pos) = to.iter().position(|d| *d == (-1).to_dim()) {
             let known: TDim = to.iter().filter(|d| **d != (-1).to_dim()).product();
+            ensure!(known != 0.to_dim(), "`reshape` to a zero size beside a -1");
             let total: TDim = from.iter().product();
             to[pos] = total.maybe_div(&known)?.0;
         }
@@ -562,7 +606,14 @@ impl Builder<'_> {
             params: &["input"],
         };
         let mut x = self.value(a.need("input")?)?;
-        for op in ops::change_axes::perm_to_ops(&usizes(a.need("axes")?)?) {
+        let perm = usizes(a.need("axes")?)?;
+        let mut sorted = perm.clone();
+        sorted.sort();
+        ensure!(
+            sorted.iter().copied().eq(0..self.rank(x)?),
+            "`transpose` by {perm:?}, not a permutation of the input's axes"
+        );
+        for op in ops::change_axes::perm_to_ops(&perm) {
             x = self.wire(op, &[x])?;
         }
         Ok(x)
@@ -577,6 +628,7 @@ impl Builder<'_> {
         let mut axes = usizes(a.need("axes")?)?;
         axes.sort();
         if c.op == "squeeze" {
+            self.check_axes(x, &axes)?;
             for &axis in axes.iter().rev() {
                 x = self.wire(AxisOp::Rm(axis), &[x])?;
             }
@@ -604,6 +656,7 @@ impl Builder<'_> {
             begin.len() == axes.len() && end.len() == axes.len() && stride.len() == axes.len(),
             "`slice` with axes, begins, ends and strides of different lengths"
         );
+        ensure!(!stride.contains(&0), "a `slice` stride of 0");
         for (i, &axis) in axes.iter().enumerate() {
             let len = self
                 .shape(x)?
@@ -613,9 +666,9 @@ impl Builder<'_> {
                 .context("`slice` of a symbolic axis")?;
             // Negative begins count from the end; an end of 0 or less too ("up to the end").
             let b = begin[i].min(len);
-            let b = if b < 0 { len + b } else { b };
+            let b = if b < 0 { len + b } else { b }.clamp(0, len);
             let e = end[i].min(len);
-            let e = if e <= 0 { len + e } else { e };
+            let e = if e <= 0 { len + e } else { e }.clamp(b, len);
             x = self.wire(Slice::new(axis, b as usize, e as usize), &[x])?;
             if stride[i] != 1 {
                 x = self.wire(Downsample::new(axis, stride[i] as isize, 0), &[x])?;
@@ -629,7 +682,7 @@ impl Builder<'_> {
             call: c,
             params: &["values"],
         };
-        let axis = int(a.need("axis")?)? as usize;
+        let axis = index(a.need("axis")?)?;
         let Expr::Array(items) = a.need("values")? else {
             bail!("`concat` takes an array of values");
         };
@@ -638,6 +691,7 @@ impl Builder<'_> {
             .map(|i| self.value(i))
             .collect::<TractResult<Vec<_>>>()?;
         ensure!(!values.is_empty(), "`concat` of nothing");
+        self.check_axes(values[0], &[axis])?;
         let dt = self.dt(values[0])?;
         for v in &mut values {
             *v = self.cast_to(*v, dt)?;
@@ -652,6 +706,7 @@ impl Builder<'_> {
         };
         let x = self.value(a.need("x")?)?;
         let axes = usizes(a.need("axes")?)?;
+        self.check_axes(x, &axes)?;
         self.wire(
             Softmax {
                 axes,
@@ -669,6 +724,7 @@ impl Builder<'_> {
         };
         let x = self.value(a.need("input")?)?;
         let axes = usizes(a.need("axes")?)?;
+        self.check_axes(x, &axes)?;
         let reducer = if c.op == "sum_reduce" {
             Reducer::Sum
         } else {
