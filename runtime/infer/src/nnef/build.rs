@@ -98,6 +98,10 @@ struct Args<'c> {
     params: &'static [&'static str],
 }
 
+fn args<'c>(call: &'c Call, params: &'static [&'static str]) -> Args<'c> {
+    Args { call, params }
+}
+
 impl<'c> Args<'c> {
     fn get(&self, name: &str) -> Option<&'c Expr> {
         if let Some((_, e)) = self
@@ -287,10 +291,7 @@ impl Builder<'_> {
             return self.binary(c, bin);
         }
         if let Some(ew) = unary(op) {
-            let a = Args {
-                call: c,
-                params: &["x"],
-            };
+            let a = args(c, &["x"]);
             let x = self.value(a.need("x")?)?;
             return self.wire(ew, &[x]);
         }
@@ -319,10 +320,7 @@ impl Builder<'_> {
     }
 
     fn external(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &[],
-        };
+        let a = args(c, &[]);
         let shape = usizes(a.need("shape")?)?;
         let dt: DatumType = match a.get("datum_type") {
             Some(e) => string(e)?.parse()?,
@@ -333,10 +331,7 @@ impl Builder<'_> {
     }
 
     fn variable(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &[],
-        };
+        let a = args(c, &[]);
         let label = string(a.need("label")?)?;
         let shape = usizes(a.need("shape")?)?;
         let t = self
@@ -354,20 +349,14 @@ impl Builder<'_> {
     }
 
     fn cast(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let x = self.value(a.need("input")?)?;
         let to: DatumType = string(a.need("to")?)?.parse()?;
         self.wire(cast(to), &[x])
     }
 
     fn broadcast(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let x = self.value(a.need("input")?)?;
         let shape: TVec<TDim> = ints(a.need("shape")?)?
             .into_iter()
@@ -382,10 +371,7 @@ impl Builder<'_> {
     }
 
     fn downsample(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let x = self.value(a.need("input")?)?;
         let axis = index(a.need("axis")?)?;
         self.check_axes(x, &[axis])?;
@@ -403,10 +389,7 @@ impl Builder<'_> {
     }
 
     fn resize(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let x = self.value(a.need("input")?)?;
         let (aux, scales, sizes) = match (a.get("scales"), a.get("sizes")) {
             (Some(s), None) => (s, Some(1), None),
@@ -425,10 +408,7 @@ impl Builder<'_> {
     }
 
     fn conv(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input", "filter", "bias"],
-        };
+        let a = args(c, &["input", "filter", "bias"]);
         let x = self.value(a.need("input")?)?;
         let kernel = self.value(a.need("filter")?)?;
         let mut bias = match a.get("bias") {
@@ -526,10 +506,7 @@ impl Builder<'_> {
     }
 
     fn matmul(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["A", "B"],
-        };
+        let a = args(c, &["A", "B"]);
         let (x, y) = (self.value(a.need("A")?)?, self.value(a.need("B")?)?);
         let flag = |n: &str| {
             a.get(n)
@@ -556,10 +533,7 @@ impl Builder<'_> {
     }
 
     fn reshape(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let x = self.value(a.need("input")?)?;
         let shape = self.shape(x)?;
         let start = a.get("axis_start").map(index).transpose()?.unwrap_or(0);
@@ -601,10 +575,7 @@ impl Builder<'_> {
     }
 
     fn transpose(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let mut x = self.value(a.need("input")?)?;
         let perm = usizes(a.need("axes")?)?;
         let mut sorted = perm.clone();
@@ -620,10 +591,7 @@ impl Builder<'_> {
     }
 
     fn squeeze(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let mut x = self.value(a.need("input")?)?;
         let mut axes = usizes(a.need("axes")?)?;
         axes.sort();
@@ -641,10 +609,7 @@ impl Builder<'_> {
     }
 
     fn slice(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let mut x = self.value(a.need("input")?)?;
         let axes = usizes(a.need("axes")?)?;
         let (begin, end) = (ints(a.need("begin")?)?, ints(a.need("end")?)?);
@@ -678,10 +643,7 @@ impl Builder<'_> {
     }
 
     fn concat(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["values"],
-        };
+        let a = args(c, &["values"]);
         let axis = index(a.need("axis")?)?;
         let Expr::Array(items) = a.need("values")? else {
             bail!("`concat` takes an array of values");
@@ -700,10 +662,7 @@ impl Builder<'_> {
     }
 
     fn softmax(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["x"],
-        };
+        let a = args(c, &["x"]);
         let x = self.value(a.need("x")?)?;
         let axes = usizes(a.need("axes")?)?;
         self.check_axes(x, &axes)?;
@@ -718,10 +677,7 @@ impl Builder<'_> {
     }
 
     fn reduce(&mut self, c: &Call) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["input"],
-        };
+        let a = args(c, &["input"]);
         let x = self.value(a.need("input")?)?;
         let axes = usizes(a.need("axes")?)?;
         self.check_axes(x, &axes)?;
@@ -746,10 +702,7 @@ impl Builder<'_> {
     }
 
     fn binary(&mut self, c: &Call, op: Box<dyn BinMiniOp>) -> TractResult<OutletId> {
-        let a = Args {
-            call: c,
-            params: &["x", "y"],
-        };
+        let a = args(c, &["x", "y"]);
         let (x, y) = (self.value(a.need("x")?)?, self.value(a.need("y")?)?);
         let dt = self.operating_dt(x, y, &*op)?;
         let (x, y) = (self.cast_to(x, dt)?, self.cast_to(y, dt)?);
