@@ -87,7 +87,8 @@ struct Builder<'a> {
     model: TypedModel,
     scope: HashMap<String, OutletId>,
     tensors: &'a HashMap<String, Arc<Tensor>>,
-    /// The assignment being wired: its first node takes this name, helpers a suffix.
+    /// The assignment being wired: its nodes take this name with a serial number, a
+    /// source takes it as it is (the manifest names the inputs).
     name: String,
     serial: usize,
 }
@@ -149,10 +150,10 @@ fn index(e: &Expr) -> TractResult<usize> {
 }
 
 fn usizes(e: &Expr) -> TractResult<TVec<usize>> {
-    ints(e)?
-        .into_iter()
-        .map(|i| usize::try_from(i).with_context(|| format!("{i} is negative")))
-        .collect()
+    match e {
+        Expr::Array(items) => items.iter().map(index).collect(),
+        other => bail!("expected an array of integers, found {other:?}"),
+    }
 }
 
 fn string(e: &Expr) -> TractResult<&str> {
