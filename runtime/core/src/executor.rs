@@ -74,6 +74,8 @@ pub struct Executor {
     empty_steps: u16,
     /// Whether the plan's end is held by servoing to the last waypoint (see `settle`).
     settles: bool,
+    /// Bit `i`: the grasp of waypoint `i` starts in place (see `detour`).
+    in_place: u16,
     events: Vec<ExecutorEvent, MAX_EVENTS>,
 }
 
@@ -104,6 +106,7 @@ impl Executor {
             holding: None,
             empty_steps: 0,
             settles: false,
+            in_place: 0,
             events: Vec::new(),
         }
     }
@@ -138,6 +141,7 @@ impl Executor {
         self.holding = None;
         self.empty_steps = 0;
         self.settles = false;
+        self.in_place = 0;
         self.events.clear();
     }
 
@@ -169,9 +173,10 @@ impl Executor {
             plan: prepared.plan.clone(),
             clamped: prepared.clamped,
         };
-        self.active = Some(start_at(&prepared, 0, &self.lim));
+        self.active = Some(start_at(&prepared, 0, &self.lim, false));
         self.index = 0;
         self.settles = false;
+        self.in_place = 0;
         self.plan = Some(prepared);
         Ok(report)
     }
@@ -198,7 +203,7 @@ impl Executor {
         for (a, b) in ours.iter_mut().zip(&recorded.waypoints) {
             a.position = b.position;
         }
-        self.active = Some(start_at(prepared, 0, &self.lim));
+        self.active = Some(start_at(prepared, 0, &self.lim, false));
         true
     }
 
@@ -419,7 +424,9 @@ impl Executor {
                 Outcome::Aborted => {
                     self.aborts = self.aborts.saturating_add(1);
                     self.event(ExecutorEvent::Aborted(self.index as u8, primitive));
-                    self.advance();
+                    if !self.detour() {
+                        self.advance();
+                    }
                     self.settles = false;
                     // Hold this step (the safe action), asking for depth if the next
                     // primitive will want it.
@@ -498,15 +505,52 @@ impl Executor {
         true
     }
 
+    /// After the move to a waypoint raised for the grasp that follows ran out of steps:
+    /// the way down onto the object from above is blocked (coffee-pull's spout over the
+    /// mug holds the hand on top of the machine). The plan's own path is taken instead,
+    /// once per grasp: back to the waypoint before (when a free move reaches it), then
+    /// to the raised waypoint as the plan gave it with the hand open, and the grasp
+    /// starts there in place.
+    /// False, and the plan goes on as before, for any other timeout.
+    fn detour(&mut self) -> bool {
+        let i = self.index;
+        let Some(plan) = self.plan.as_mut() else {
+            return false;
+        };
+        let raised = i < 16 && plan.raised & (1 << i) != 0;
+        if !raised || plan.transitions.get(i + 1) != Some(&Transition::Grasp) {
+            return false;
+        }
+        plan.raised &= !(1 << i);
+        // down to the object with the hand open: the grasp closes it
+        if plan.transitions[i] == Transition::MoveClosed {
+            plan.transitions[i] = Transition::Move;
+        }
+        let w = &mut plan.plan.waypoints[i].position;
+        w[2] -= self.lim.grasp.approach_raise;
+        *w = crate::safety::clamp_point(*w, &self.lim.workspace).0;
+        self.in_place |= 1 << (i + 1);
+        let back = i.checked_sub(1).filter(|&j| {
+            matches!(
+                plan.transitions[j],
+                Transition::Move | Transition::MoveClosed
+            )
+        });
+        self.index = back.unwrap_or(i);
+        self.active = Some(start_at(plan, self.index, &self.lim, false));
+        true
+    }
+
     /// Moves on to the next waypoint, or to plan complete.
     fn advance(&mut self) {
         self.index += 1;
         let i = self.index;
+        let in_place = i < 16 && self.in_place & (1 << i) != 0;
         self.active = self
             .plan
             .as_ref()
             .filter(|p| i < p.transitions.len())
-            .map(|p| start_at(p, i, &self.lim));
+            .map(|p| start_at(p, i, &self.lim, in_place));
     }
 
     fn hold(&mut self, reason: HoldReason, want_depth: bool) -> Command {
@@ -542,12 +586,13 @@ impl Executor {
     }
 }
 
-/// The primitive that reaches waypoint `i` of `plan` (`i` < its transitions' count).
-fn start_at(plan: &PreparedPlan, i: usize, lim: &Limits) -> Active {
+/// The primitive that reaches waypoint `i` of `plan` (`i` < its transitions' count); a
+/// grasp `in_place` starts without its hover (see `Executor::detour`).
+fn start_at(plan: &PreparedPlan, i: usize, lim: &Limits, in_place: bool) -> Active {
     let (t, next) = (plan.transitions[i], plan.transitions.get(i + 1).copied());
-    let target = match t {
-        Transition::Grasp => plan.grasp_points[i],
-        _ => plan.plan.waypoints[i].position,
-    };
-    Active::start(t, target, next, lim)
+    match t {
+        Transition::Grasp if in_place => Active::Grasp(Grasp::in_place(plan.grasp_points[i])),
+        Transition::Grasp => Active::start(t, plan.grasp_points[i], next, lim),
+        _ => Active::start(t, plan.plan.waypoints[i].position, next, lim),
+    }
 }

@@ -88,6 +88,8 @@ pub struct Grasp {
     pub steps: u16,
     /// Whether the close ended on something.
     pub held: bool,
+    /// Started at its object (see [`Grasp::in_place`]): it ends at the close.
+    pub in_place: bool,
 }
 
 impl Grasp {
@@ -100,6 +102,23 @@ impl Grasp {
             target: guess,
             steps: 0,
             held: false,
+            in_place: false,
+        }
+    }
+
+    /// A grasp that starts with the hand already at its object (the raised approach was
+    /// blocked, and the hand came down along the plan's own path instead): no hover and
+    /// no localisation, a descent to `guess` itself, then the close, and no lift: what
+    /// blocked the way down would block the lift too (the carry's waypoints say where
+    /// the object goes).
+    pub fn in_place(guess: Vec3) -> Self {
+        Self {
+            phase: GraspPhase::Descend {
+                lowest: f32::INFINITY,
+                stalled: 0,
+            },
+            in_place: true,
+            ..Self::new(guess)
         }
     }
 
@@ -182,6 +201,9 @@ impl Grasp {
                 };
             }
             self.held = gripper > cfg.gripper.closed_on_nothing;
+            if self.in_place {
+                return GraspStep::Done { held: self.held };
+            }
             self.phase = GraspPhase::Lift;
             let lift = [tcp[0], tcp[1], tcp[2] + g.lift_height];
             self.target = clamp_point(lift, &cfg.workspace).0;

@@ -665,3 +665,72 @@ fn a_grasp_expects_its_object_half_way_along_the_segment_into_it() {
     assert_eq!(start.grasp_points[2], [0.3, 0.6, 0.1]);
     assert_eq!(start.plan, prepared.plan, "only the expected object moves");
 }
+
+#[test]
+fn a_blocked_approach_from_above_takes_the_plans_own_path_and_grasps_in_place() {
+    // coffee-pull: a shelf 12 cm up over the object stops the raised approach, so the
+    // hand comes down along the plan (hand open), closes where it is and pulls
+    let mut exec = executor_with_hand();
+    exec.start_episode(9, profile().eye_in_hand.intrinsics);
+    let block = Block {
+        centre: [0.0, 0.75],
+        ..BLOCK
+    };
+    let out = [0.0, 0.62, 0.02];
+    let p = plan(&[
+        ([0.0, 0.6, 0.1], 0),
+        ([0.0, 0.75, 0.02], 0b10),
+        ([0.0, 0.75, 0.02], 0b11),
+        (out, 0b11),
+    ]);
+    let report = exec.set_plan(&p).unwrap();
+    assert!(
+        report.plan.waypoints[1].position[2] > 0.12,
+        "raised into the shelf"
+    );
+    let mut robot = SimRobot::new([0.0, 0.6, 0.1], vec![block]);
+    let shelf = |r: &mut SimRobot, _: &Command| {
+        if r.tcp[1] > 0.7 {
+            r.tcp[2] = r.tcp[2].min(0.12);
+        }
+    };
+    let cmds = run_with(&mut exec, &mut robot, 500, shelf);
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+    let timeout = cmds
+        .iter()
+        .position(|c| is_hold(c, HoldReason::PrimitiveTimeout))
+        .expect("the raised approach timed out");
+    // back to the waypoint before it, then down to the unraised one
+    assert_eq!(cmds[timeout].waypoint, 0);
+    let after = &cmds[timeout + 1..];
+    let grasp = after
+        .iter()
+        .position(|c| c.primitive == Primitive::Grasp)
+        .expect("a grasp ran");
+    assert!(after[..grasp]
+        .iter()
+        .all(|c| c.primitive == Primitive::Move && c.action.gripper == -1.0));
+    // in place: no hover, so no depth asked for, and the object carried out
+    assert!(cmds.iter().all(|c| !c.want_depth));
+    assert_eq!(robot.held, Some(0));
+    let b = robot.blocks[0].centre;
+    assert!((b[1] - out[1]).abs() < 0.015, "block at {b:?}");
+    assert_eq!(exec.summary(false).aborts, 1);
+}
+
+#[test]
+fn a_timed_out_move_not_before_a_grasp_takes_no_detour() {
+    let mut exec = executor();
+    exec.start_episode(10, profile().eye_in_hand.intrinsics);
+    exec.set_plan(&plan(&[([0.0, 0.75, 0.3], 0), ([0.0, 0.6, 0.1], 0)]))
+        .unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.1], vec![]);
+    let ceiling = |r: &mut SimRobot, _: &Command| r.tcp[2] = r.tcp[2].min(0.12);
+    let cmds = run_with(&mut exec, &mut robot, 500, ceiling);
+    let timeout = cmds
+        .iter()
+        .position(|c| is_hold(c, HoldReason::PrimitiveTimeout))
+        .expect("the move timed out");
+    assert_eq!(cmds[timeout].waypoint, 1, "on to the next waypoint");
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+}

@@ -154,6 +154,58 @@ fn control_steps_allocate_nothing() {
     assert_eq!(n, 0, "closed-hand moves and settling allocated");
 
     blocked_descent_slow_lift_and_carry();
+    blocked_approach_detour();
+}
+
+/// Part of the one test above: a raised approach held back by a shelf times out, the
+/// executor takes the plan's own path down and grasps in place (its detour).
+fn blocked_approach_detour() {
+    let k = profile().eye_in_hand.intrinsics;
+    let scale = profile().action.metres_per_unit;
+    let mut exec = Box::new(executor_with_hand());
+    exec.start_episode(4, k);
+    let mut plan = Plan::default();
+    for (position, a) in [
+        ([0.0, 0.6, 0.1], 0u8),
+        ([0.0, 0.75, 0.02], 0b10),
+        ([0.0, 0.75, 0.02], 0b11),
+        ([0.0, 0.62, 0.02], 0b11),
+    ] {
+        plan.waypoints
+            .push(Waypoint {
+                position,
+                attributes: AttributeMask(a),
+            })
+            .unwrap();
+    }
+    exec.set_plan(&plan).unwrap();
+    let mut tcp = [0.0, 0.6, 0.1];
+    let (mut grasped, mut last) = (false, Status::Running);
+    let n = allocations_during(|| {
+        for i in 0..500 {
+            let s = State {
+                step: i,
+                tcp,
+                gripper: 0.5,
+                depth: None,
+            };
+            let c = exec.step(&s, i as u64);
+            grasped |= c.primitive == Primitive::Grasp;
+            last = c.status;
+            for (j, d) in c.action.delta.iter().enumerate() {
+                tcp[j] += d * scale;
+            }
+            if tcp[1] > 0.7 {
+                tcp[2] = tcp[2].min(0.12); // the shelf
+            }
+            if last == Status::PlanComplete {
+                break;
+            }
+        }
+    });
+    assert!(grasped && last == Status::PlanComplete, "{last:?}");
+    assert_eq!(exec.summary(false).aborts, 1, "the approach timed out once");
+    assert_eq!(n, 0, "the blocked approach's detour allocated");
 }
 
 /// Part of the one test above: a grasp whose descent stalls on a floor, its capped lift,
