@@ -20,11 +20,13 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 
 
-def _fmt(v) -> str:  # noqa: ANN001 - a position
+def _fmt(v: list[float]) -> str:
     return "(" + ", ".join(f"{float(x):+.3f}" for x in v) + ")"
 
 
-def trace(task: str, seed: int, episode: int, profile: str, runtime: str | None, every: int):
+def trace(
+    task: str, seed: int, episode: int, profile: str, runtime: str | None, every: int
+):
     from awda.eval.episodes import EpisodeSpec, resolve_tasks, variation_seed
     from awda.eval.runner import EpisodeRunner, RunSettings
     from awda.eval.runtime_process import find_runtime
@@ -47,7 +49,9 @@ def trace(task: str, seed: int, episode: int, profile: str, runtime: str | None,
         run = runner.bridge.run
         runner.bridge.run = lambda *a, **k: rolls.append(run(*a, **k)) or rolls[-1]
         try:
-            row = runner.run(EpisodeSpec(task, 0, variation, demo_path=None, demo_seed=None))
+            row = runner.run(
+                EpisodeSpec(task, 0, variation, demo_path=None, demo_seed=None)
+            )
         finally:
             runner.close()
     roll = rolls[0]
@@ -74,8 +78,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--task", required=True)
     ap.add_argument("--seed", type=int, default=0, help="as awda eval --seed")
-    ap.add_argument("--episode", type=int, default=0, help="episode index under that seed")
-    ap.add_argument("--profile", default=str(REPO / "profiles" / "metaworld-sawyer.toml"))
+    ap.add_argument(
+        "--episode", type=int, default=0, help="episode index under that seed"
+    )
+    ap.add_argument(
+        "--profile", default=str(REPO / "profiles" / "metaworld-sawyer.toml")
+    )
     ap.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
     ap.add_argument("--every", type=int, default=0, help="also print every N-th step")
     a = ap.parse_args()
