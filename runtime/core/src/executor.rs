@@ -200,8 +200,21 @@ impl Executor {
         if !same {
             return false;
         }
+        let moved = ours
+            .iter()
+            .zip(&recorded.waypoints)
+            .any(|(a, b)| a.position != b.position);
         for (a, b) in ours.iter_mut().zip(&recorded.waypoints) {
             a.position = b.position;
+        }
+        // The grasp points came from this CPU's model output too: derive them again from
+        // the recorded positions (the raise taken off), or the grasps would differ.
+        if moved {
+            prepared.regrasp(
+                self.lim.grasp.approach_raise,
+                &self.lim.workspace,
+                self.timing,
+            );
         }
         self.active = Some(start_at(prepared, 0, &self.lim, false));
         true

@@ -105,6 +105,30 @@ pub struct PreparedPlan {
     pub grasp_points: Vec<Vec3, MAX_PLAN_WAYPOINTS>,
 }
 
+impl PreparedPlan {
+    /// Derives the grasp points again from the plan's positions as they are now, with
+    /// the raise before each grasp taken off (for a replay that adopted a recording's
+    /// positions; see `Executor::adopt_positions`).
+    pub fn regrasp(&mut self, raise: f32, workspace: &Workspace, timing: AttributeTiming) {
+        let at = |i: usize| {
+            let mut p = self.plan.waypoints[i].position;
+            if i < 16 && self.raised & (1 << i) != 0 {
+                p[2] -= raise;
+            }
+            p
+        };
+        for i in 0..self.transitions.len().min(self.grasp_points.len()) {
+            let object = match (self.transitions[i], i.checked_sub(1)) {
+                (Transition::Grasp, Some(j)) if timing == AttributeTiming::End => {
+                    grasp_point(at(j), at(i))
+                }
+                _ => at(i),
+            };
+            self.grasp_points[i] = clamp_point(object, workspace).0;
+        }
+    }
+}
+
 /// Where a grasp that reaches waypoint `to` from waypoint `from` expects its object: in
 /// x, y the middle of the segment, at the height of its lower end.
 ///

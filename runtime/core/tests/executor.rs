@@ -734,3 +734,33 @@ fn a_timed_out_move_not_before_a_grasp_takes_no_detour() {
     assert_eq!(cmds[timeout].waypoint, 1, "on to the next waypoint");
     assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
 }
+
+#[test]
+fn adopted_positions_move_the_grasp_points_with_them() {
+    // a replay on another CPU: the recording's positions differ from this model run's
+    // in the last bits, and the grasp must expect its object where the recording did
+    let mut exec = executor();
+    exec.start_episode(11, profile().eye_in_hand.intrinsics);
+    let ours = plan(&[([0.0, 0.7, 0.05], 0), ([0.02, 0.71, 0.02], 1)]);
+    let report = exec.set_plan(&ours).unwrap();
+    let mut recorded = report.plan.clone();
+    recorded.waypoints[0].position[0] += 1e-4;
+    recorded.waypoints[1].position[1] -= 1e-4;
+    assert!(exec.adopt_positions(&recorded));
+    let g = exec.plan().unwrap().grasp_points[1];
+    let (a, b) = (
+        recorded.waypoints[0].position,
+        recorded.waypoints[1].position,
+    );
+    assert_eq!([g[0], g[1]], [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])]);
+    assert!((g[2] - 0.02).abs() < 1e-6, "the lower end, unraised: {g:?}");
+    // the same positions change nothing
+    let before = exec.plan().unwrap().grasp_points.clone();
+    let mut exec2 = executor();
+    exec2.start_episode(12, profile().eye_in_hand.intrinsics);
+    exec2.set_plan(&ours).unwrap();
+    let own = exec2.plan().unwrap().grasp_points.clone();
+    assert!(exec2.adopt_positions(&report.plan));
+    assert_eq!(exec2.plan().unwrap().grasp_points, own);
+    assert_ne!(before, own);
+}
