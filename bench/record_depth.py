@@ -67,16 +67,7 @@ def record(
 
     bridge.wire.depth = capture
     with tempfile.TemporaryDirectory() as tmp:
-        s = RunSettings(
-            runtime=str(find_runtime(runtime)),
-            profile=profile,
-            model=None,
-            model_id="oracle",
-            mode="oracle",
-            image_size=112,
-            out=tmp,
-            pictures=False,
-        )
+        s = RunSettings.oracle(str(find_runtime(runtime)), profile, tmp)
         runner = EpisodeRunner(s)
         runner_ref.append(runner)
         try:

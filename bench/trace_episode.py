@@ -34,16 +34,7 @@ def trace(
     (task,) = resolve_tasks(task)
     variation = variation_seed(seed, episode)
     with tempfile.TemporaryDirectory() as tmp:
-        s = RunSettings(
-            runtime=str(find_runtime(runtime)),
-            profile=profile,
-            model=None,
-            model_id="oracle",
-            mode="oracle",
-            image_size=112,
-            out=tmp,
-            pictures=False,
-        )
+        s = RunSettings.oracle(str(find_runtime(runtime)), profile, tmp)
         runner = EpisodeRunner(s)
         rolls: list = []
         run = runner.bridge.run

@@ -30,6 +30,20 @@ class RunSettings:
     timeouts: dict[str, float] = field(default_factory=dict)
     record: str | None = None  # awda-run --record FILE (one worker: a golden episode)
 
+    @classmethod
+    def oracle(cls, runtime: str, profile: str, out: str) -> RunSettings:
+        """One in-process oracle worker without pictures (the bench scripts' tracer)."""
+        return cls(
+            runtime=runtime,
+            profile=profile,
+            model=None,
+            model_id="oracle",
+            mode="oracle",
+            image_size=112,
+            out=out,
+            pictures=False,
+        )
+
     def argv(self) -> list[str]:
         argv = [self.runtime, "--profile", self.profile]
         argv += ["--record", self.record] if self.record else []
