@@ -118,12 +118,7 @@ impl PreparedPlan {
             p
         };
         for i in 0..self.transitions.len().min(self.grasp_points.len()) {
-            let object = match (self.transitions[i], i.checked_sub(1)) {
-                (Transition::Grasp, Some(j)) if timing == AttributeTiming::End => {
-                    grasp_point(at(j), at(i))
-                }
-                _ => at(i),
-            };
+            let object = expected_object(self.transitions[i], i, timing, at);
             self.grasp_points[i] = clamp_point(object, workspace).0;
         }
     }
@@ -145,6 +140,20 @@ pub fn grasp_point(from: Vec3, to: Vec3) -> Vec3 {
         0.5 * (from[1] + to[1]),
         from[2].min(to[2]),
     ]
+}
+
+/// Where waypoint `i`'s object is expected, from the positions `at` gives: half way
+/// into a grasp's waypoint for `End` timing ([`grasp_point`]), else the waypoint itself.
+fn expected_object(
+    t: Transition,
+    i: usize,
+    timing: AttributeTiming,
+    at: impl Fn(usize) -> Vec3,
+) -> Vec3 {
+    match (t, i.checked_sub(1)) {
+        (Transition::Grasp, Some(j)) if timing == AttributeTiming::End => grasp_point(at(j), at(i)),
+        _ => at(i),
+    }
 }
 
 /// Chooses each waypoint's transition (the robot starts with every attribute off),
@@ -181,12 +190,7 @@ pub fn prepare_plan(
         let t = table.lookup(before, w.attributes);
         // same capacity as the plan's waypoints
         let _ = out.transitions.push(t);
-        let object = match (t, i.checked_sub(1)) {
-            (Transition::Grasp, Some(j)) if timing == AttributeTiming::End => {
-                grasp_point(plan.waypoints[j].position, w.position)
-            }
-            _ => w.position,
-        };
+        let object = expected_object(t, i, timing, |j| plan.waypoints[j].position);
         let _ = out.grasp_points.push(clamp_point(object, workspace).0);
         // METHOD.md: the hand must arrive above the object; the authors raised only
         // the first grasp's predecessor, here every grasp's is raised.
