@@ -518,15 +518,20 @@ impl Executor {
         true
     }
 
-    /// After the move to a waypoint raised for the grasp that follows ran out of steps:
-    /// the way down onto the object from above is blocked (coffee-pull's spout over the
-    /// mug holds the hand on top of the machine). The plan's own path is taken instead,
+    /// After the move to a waypoint raised for the grasp that follows ran out of steps,
+    /// or that grasp did with nothing in the hand: the way down onto the object from above is
+    /// blocked (coffee-pull's spout over the mug holds the hand on top of the machine). The plan's own path is taken instead,
     /// once per grasp: back to the waypoint before (when a free move reaches it), then
     /// to the raised waypoint as the plan gave it with the hand open, and the grasp
     /// starts there in place.
     /// False, and the plan goes on as before, for any other timeout.
     fn detour(&mut self) -> bool {
-        let i = self.index;
+        // a grasp that timed out holding nothing was blocked from above the same way
+        let empty = matches!(self.active, Some(Active::Grasp(Grasp { held: false, .. })));
+        let i = match self.index.checked_sub(1) {
+            Some(j) if empty => j,
+            _ => self.index,
+        };
         let Some(plan) = self.plan.as_mut() else {
             return false;
         };

@@ -156,6 +156,30 @@ fn expected_object(
     }
 }
 
+/// Moves each grasp back to where the hand first closed: when free moves with the hand
+/// closed lead into a grasp, the expert closed on its object at the first of them, and
+/// "object in gripper" turned on only later, as the object rose with the hand. The first
+/// closed move becomes the grasp and the rest of the run carries. A run from the plan's
+/// first waypoint is left alone (no waypoint before it to come from above).
+fn grasp_at_first_closing(t: &mut [Transition]) {
+    for i in 0..t.len() {
+        if t[i] != Transition::Grasp {
+            continue;
+        }
+        let mut j = i;
+        while j > 0 && t[j - 1] == Transition::MoveClosed {
+            j -= 1;
+        }
+        if j == i || j == 0 {
+            continue;
+        }
+        t[j] = Transition::Grasp;
+        for x in &mut t[j + 1..=i] {
+            *x = Transition::Carry;
+        }
+    }
+}
+
 /// Chooses each waypoint's transition (the robot starts with every attribute off),
 /// raises the waypoint before each grasp by `raise`, then clamps everything into the
 /// workspace. A grasp's object is expected where `timing` puts it: half way into the
@@ -186,10 +210,14 @@ pub fn prepare_plan(
         grasp_points: Vec::new(),
     };
     let mut before = AttributeMask(0);
-    for (i, w) in plan.waypoints.iter().enumerate() {
-        let t = table.lookup(before, w.attributes);
+    for w in plan.waypoints.iter() {
         // same capacity as the plan's waypoints
-        let _ = out.transitions.push(t);
+        let _ = out.transitions.push(table.lookup(before, w.attributes));
+        before = w.attributes;
+    }
+    grasp_at_first_closing(&mut out.transitions);
+    for i in 0..out.transitions.len() {
+        let t = out.transitions[i];
         let object = expected_object(t, i, timing, |j| plan.waypoints[j].position);
         let _ = out.grasp_points.push(clamp_point(object, workspace).0);
         // METHOD.md: the hand must arrive above the object; the authors raised only
@@ -198,7 +226,6 @@ pub fn prepare_plan(
             out.plan.waypoints[i - 1].position[2] += raise;
             out.raised |= 1 << (i - 1);
         }
-        before = w.attributes;
     }
     for (i, w) in out.plan.waypoints.iter_mut().enumerate() {
         let (p, changed) = clamp_point(w.position, workspace);

@@ -6,7 +6,10 @@ use awda_core::{plan_from_output, CameraModel, ExecutorEvent};
 use awda_schema::manifest::AttributeTiming;
 use awda_schema::message::{Command, State};
 use awda_schema::{AttributeMask, CameraMatrix, HoldReason, Plan, Primitive, Status, Waypoint};
-use common::{executor, executor_with_hand, executor_with_retries, profile, Block, SimRobot};
+use common::{
+    executor, executor_with_hand, executor_with_hand_for, executor_with_retries, profile, Block,
+    SimRobot,
+};
 
 fn plan(points: &[([f32; 3], u8)]) -> Plan {
     let mut p = Plan::default();
@@ -668,8 +671,8 @@ fn a_grasp_expects_its_object_half_way_along_the_segment_into_it() {
 
 #[test]
 fn a_blocked_approach_from_above_takes_the_plans_own_path_and_grasps_in_place() {
-    // coffee-pull: a shelf 12 cm up over the object stops the raised approach, so the
-    // hand comes down along the plan (hand open), closes where it is and pulls
+    // coffee-pull: a spout 12-15 cm up over the object stops the raised approach, so
+    // the hand comes down along the plan (hand open), closes where it is and pulls
     let mut exec = executor_with_hand();
     exec.start_episode(9, profile().eye_in_hand.intrinsics);
     let block = Block {
@@ -679,7 +682,7 @@ fn a_blocked_approach_from_above_takes_the_plans_own_path_and_grasps_in_place() 
     let out = [0.0, 0.62, 0.02];
     let p = plan(&[
         ([0.0, 0.6, 0.1], 0),
-        ([0.0, 0.75, 0.02], 0b10),
+        ([0.0, 0.75, 0.02], 0),
         ([0.0, 0.75, 0.02], 0b11),
         (out, 0b11),
     ]);
@@ -689,12 +692,8 @@ fn a_blocked_approach_from_above_takes_the_plans_own_path_and_grasps_in_place() 
         "raised into the shelf"
     );
     let mut robot = SimRobot::new([0.0, 0.6, 0.1], vec![block]);
-    let shelf = |r: &mut SimRobot, _: &Command| {
-        if r.tcp[1] > 0.7 {
-            r.tcp[2] = r.tcp[2].min(0.12);
-        }
-    };
-    let cmds = run_with(&mut exec, &mut robot, 500, shelf);
+    robot.slab = Some([0.7, 0.12, 0.15]);
+    let cmds = run(&mut exec, &mut robot, 500);
     assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
     let timeout = cmds
         .iter()
@@ -716,6 +715,72 @@ fn a_blocked_approach_from_above_takes_the_plans_own_path_and_grasps_in_place() 
     let b = robot.blocks[0].centre;
     assert!((b[1] - out[1]).abs() < 0.015, "block at {b:?}");
     assert_eq!(exec.summary(false).aborts, 1);
+}
+
+#[test]
+fn a_grasp_blocked_from_above_takes_the_plans_own_path_and_grasps_in_place() {
+    // coffee-pull again, with the hand closing at the object: the grasp moves there,
+    // its raised predecessor is reachable, and the grasp itself runs out of steps on
+    // top of the spout with nothing in the hand
+    let mut p = profile();
+    p.grasp.max_steps = 45;
+    let mut exec = executor_with_hand_for(p);
+    exec.start_episode(12, profile().eye_in_hand.intrinsics);
+    let block = Block {
+        centre: [0.0, 0.75],
+        ..BLOCK
+    };
+    let out = [0.0, 0.62, 0.02];
+    let p = plan(&[
+        ([0.0, 0.6, 0.1], 0),
+        ([0.0, 0.75, 0.02], 0b10),
+        ([0.0, 0.75, 0.02], 0b11),
+        (out, 0b11),
+    ]);
+    exec.set_plan(&p).unwrap();
+    let mut robot = SimRobot::new([0.0, 0.6, 0.1], vec![block]);
+    robot.slab = Some([0.7, 0.12, 0.15]);
+    let cmds = run(&mut exec, &mut robot, 700);
+    assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
+    let timeout = cmds
+        .iter()
+        .position(|c| is_hold(c, HoldReason::PrimitiveTimeout))
+        .expect("the grasp timed out");
+    assert_eq!(cmds[..timeout].last().unwrap().primitive, Primitive::Grasp);
+    assert_eq!(cmds[timeout].waypoint, 0, "back to the waypoint before");
+    let after = &cmds[timeout + 1..];
+    assert!(after.iter().all(|c| !c.want_depth), "in place: no hover");
+    assert_eq!(robot.held, Some(0));
+    let b = robot.blocks[0].centre;
+    assert!((b[1] - out[1]).abs() < 0.015, "block at {b:?}");
+    assert_eq!(exec.summary(false).aborts, 1);
+}
+
+#[test]
+fn a_grasp_moves_back_to_where_the_hand_first_closed() {
+    use awda_core::plan::prepare_plan;
+    use awda_core::{Transition, TransitionTable};
+    let table = TransitionTable::for_attributes(["object_in_gripper", "hand_closed"]);
+    let ws = profile().workspace;
+    let prepare = |p: &Plan| prepare_plan(p, &table, 0.15, &ws, AttributeTiming::End).unwrap();
+    let at = |z: f32| [0.0, 0.7, z];
+    // the expert closed on the object at waypoint 1; "in gripper" came on at 3
+    let p = prepare(&plan(&[
+        (at(0.2), 0),
+        (at(0.02), 0b10),
+        (at(0.15), 0b10),
+        (at(0.1), 0b11),
+    ]));
+    use Transition::*;
+    assert_eq!(p.transitions.as_slice(), &[Move, Grasp, Carry, Carry]);
+    assert_eq!(p.raised, 0b1, "the grasp's own predecessor is raised");
+    assert!(dist(p.grasp_points[1], [0.0, 0.7, 0.02]) < 1e-6);
+    // a plan that starts with the hand closed has no waypoint to come from: unchanged
+    let q = prepare(&plan(&[(at(0.02), 0b10), (at(0.1), 0b11)]));
+    assert_eq!(q.transitions.as_slice(), &[MoveClosed, Grasp]);
+    // closed moves that end open again (a press) are no grasp
+    let r = prepare(&plan(&[(at(0.2), 0), (at(0.02), 0b10), (at(0.2), 0)]));
+    assert_eq!(r.transitions.as_slice(), &[Move, MoveClosed, Move]);
 }
 
 #[test]

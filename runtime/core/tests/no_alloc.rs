@@ -167,7 +167,7 @@ fn blocked_approach_detour() {
     let mut plan = Plan::default();
     for (position, a) in [
         ([0.0, 0.6, 0.1], 0u8),
-        ([0.0, 0.75, 0.02], 0b10),
+        ([0.0, 0.75, 0.02], 0),
         ([0.0, 0.75, 0.02], 0b11),
         ([0.0, 0.62, 0.02], 0b11),
     ] {

@@ -36,7 +36,11 @@ pub fn executor_with_retries(n: u16) -> Executor {
 /// An executor for the Sawyer with every attribute the runtime knows
 /// ("object_in_gripper", "hand_closed").
 pub fn executor_with_hand() -> Executor {
-    let p = profile();
+    executor_with_hand_for(profile())
+}
+
+/// [`executor_with_hand`] for another profile.
+pub fn executor_with_hand_for(p: RobotProfile) -> Executor {
     Executor::new(
         Limits::from_profile(&p),
         TransitionTable::for_attributes([
@@ -79,6 +83,9 @@ pub struct SimRobot {
     pub step: u32,
     /// Last depth image rendered.
     pub depth: Vec<u8>,
+    /// A slab `[y, bottom, top]` beyond `y` (a machine's spout): the hand passes under
+    /// or over it, never through.
+    pub slab: Option<[f32; 3]>,
 }
 
 impl SimRobot {
@@ -91,6 +98,7 @@ impl SimRobot {
             held: None,
             step: 0,
             depth: Vec::new(),
+            slab: None,
         }
     }
 
@@ -115,10 +123,18 @@ impl SimRobot {
     /// Applies a command.
     pub fn apply(&mut self, c: &Command) {
         let scale = profile().action.metres_per_unit;
+        let was = self.tcp;
         for i in 0..3 {
             self.tcp[i] += c.action.delta[i] * scale;
         }
         self.tcp[2] = self.tcp[2].max(0.0);
+        if let Some([y, bottom, top]) = self.slab.filter(|s| self.tcp[1] > s[0]) {
+            self.tcp[2] = if was[2] <= bottom || was[1] <= y && was[2] < top {
+                self.tcp[2].min(bottom)
+            } else {
+                self.tcp[2].max(top)
+            };
+        }
         let between = self.blocks.iter().position(|b| {
             (self.tcp[0] - b.centre[0]).abs() < 0.01
                 && (self.tcp[1] - b.centre[1]).abs() < 0.02
