@@ -156,12 +156,20 @@ fn expected_object(
     }
 }
 
+/// How far above a grasp's waypoint a hand may have closed and still have closed on
+/// the grasp's object. Measured on the oracle plans of the 45 training tasks
+/// (docs/BENCHMARKS.md, session 37): hands that closed on the object were at most 1.6 cm
+/// above the grasp's waypoint, hands that closed in the air before a descent at least
+/// 2.6 cm (peg-unplug-side).
+pub const CLOSED_IN_THE_AIR: f32 = 0.02;
+
 /// Moves each grasp back to where the hand first closed: when free moves with the hand
 /// closed lead into a grasp, the expert closed on its object at the first of them, and
 /// "object in gripper" turned on only later, as the object rose with the hand. The first
-/// closed move becomes the grasp and the rest of the run carries. A run from the plan's
-/// first waypoint is left alone (no waypoint before it to come from above).
-fn grasp_at_first_closing(t: &mut [Transition]) {
+/// closed move becomes the grasp and the rest of the run carries. Left alone: a run from
+/// the plan's first waypoint (no waypoint before it to come from above), and a hand that
+/// closed [`CLOSED_IN_THE_AIR`] or more above the grasp's waypoint.
+fn grasp_at_first_closing(t: &mut [Transition], waypoints: &[Waypoint]) {
     for i in 0..t.len() {
         if t[i] != Transition::Grasp {
             continue;
@@ -170,7 +178,8 @@ fn grasp_at_first_closing(t: &mut [Transition]) {
         while j > 0 && t[j - 1] == Transition::MoveClosed {
             j -= 1;
         }
-        if j == i || j == 0 {
+        let z = |k: usize| waypoints[k].position[2];
+        if j == i || j == 0 || z(j) >= z(i) + CLOSED_IN_THE_AIR {
             continue;
         }
         t[j] = Transition::Grasp;
@@ -215,7 +224,7 @@ pub fn prepare_plan(
         let _ = out.transitions.push(table.lookup(before, w.attributes));
         before = w.attributes;
     }
-    grasp_at_first_closing(&mut out.transitions);
+    grasp_at_first_closing(&mut out.transitions, &plan.waypoints);
     for i in 0..out.transitions.len() {
         let t = out.transitions[i];
         let object = expected_object(t, i, timing, |j| plan.waypoints[j].position);

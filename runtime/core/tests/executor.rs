@@ -778,6 +778,9 @@ fn a_grasp_moves_back_to_where_the_hand_first_closed() {
     // a plan that starts with the hand closed has no waypoint to come from: unchanged
     let q = prepare(&plan(&[(at(0.02), 0b10), (at(0.1), 0b11)]));
     assert_eq!(q.transitions.as_slice(), &[MoveClosed, Grasp]);
+    // a hand that closed in the air and then went down to the object did not grasp
+    let high = prepare(&plan(&[(at(0.3), 0), (at(0.2), 0b10), (at(0.05), 0b11)]));
+    assert_eq!(high.transitions.as_slice(), &[Move, MoveClosed, Grasp]);
     // closed moves that end open again (a press) are no grasp
     let r = prepare(&plan(&[(at(0.2), 0), (at(0.02), 0b10), (at(0.2), 0)]));
     assert_eq!(r.transitions.as_slice(), &[Move, MoveClosed, Move]);
