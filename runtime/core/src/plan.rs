@@ -156,19 +156,21 @@ fn expected_object(
     }
 }
 
-/// How far above a grasp's waypoint a hand may have closed and still have closed on
-/// the grasp's object. Measured on the oracle plans of the 45 training tasks
-/// (docs/BENCHMARKS.md, session 37): hands that closed on the object were at most 1.6 cm
-/// above the grasp's waypoint, hands that closed in the air before a descent at least
-/// 2.6 cm (peg-unplug-side).
-pub const CLOSED_IN_THE_AIR: f32 = 0.02;
+/// How far the hand must rise from where it closed to the grasp's waypoint for the
+/// closing to count as the grasp: the object came up with the hand. Measured on the
+/// oracle plans of the 45 training tasks and the shipped model's held-out plans
+/// (docs/BENCHMARKS.md, session 37): where moving the grasp back helped, the hand rose
+/// 5.8-13 cm (peg-insert-side, hammer, box-close); where it hurt, it closed in the air
+/// above the object (peg-unplug-side) or swept along the table closed (the model's
+/// sweep-into plans).
+pub const ROSE_WITH_THE_HAND: f32 = 0.05;
 
 /// Moves each grasp back to where the hand first closed: when free moves with the hand
 /// closed lead into a grasp, the expert closed on its object at the first of them, and
 /// "object in gripper" turned on only later, as the object rose with the hand. The first
 /// closed move becomes the grasp and the rest of the run carries. Left alone: a run from
-/// the plan's first waypoint (no waypoint before it to come from above), and a hand that
-/// closed [`CLOSED_IN_THE_AIR`] or more above the grasp's waypoint.
+/// the plan's first waypoint (no waypoint before it to come from above), and a run in
+/// which the hand rises less than [`ROSE_WITH_THE_HAND`] to the grasp's waypoint.
 fn grasp_at_first_closing(t: &mut [Transition], waypoints: &[Waypoint]) {
     for i in 0..t.len() {
         if t[i] != Transition::Grasp {
@@ -179,7 +181,7 @@ fn grasp_at_first_closing(t: &mut [Transition], waypoints: &[Waypoint]) {
             j -= 1;
         }
         let z = |k: usize| waypoints[k].position[2];
-        if j == i || j == 0 || z(j) >= z(i) + CLOSED_IN_THE_AIR {
+        if j == i || j == 0 || z(i) - z(j) < ROSE_WITH_THE_HAND {
             continue;
         }
         t[j] = Transition::Grasp;

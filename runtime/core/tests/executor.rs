@@ -727,19 +727,19 @@ fn a_grasp_blocked_from_above_takes_the_plans_own_path_and_grasps_in_place() {
     let mut exec = executor_with_hand_for(p);
     exec.start_episode(12, profile().eye_in_hand.intrinsics);
     let block = Block {
-        centre: [0.0, 0.75],
+        centre: [0.0, 0.675], // half way into the closing waypoint
         ..BLOCK
     };
     let out = [0.0, 0.62, 0.02];
     let p = plan(&[
         ([0.0, 0.6, 0.1], 0),
         ([0.0, 0.75, 0.02], 0b10),
-        ([0.0, 0.75, 0.02], 0b11),
+        ([0.0, 0.75, 0.1], 0b11), // lifted under the spout
         (out, 0b11),
     ]);
     exec.set_plan(&p).unwrap();
     let mut robot = SimRobot::new([0.0, 0.6, 0.1], vec![block]);
-    robot.slab = Some([0.7, 0.12, 0.15]);
+    robot.slab = Some([0.65, 0.12, 0.15]);
     let cmds = run(&mut exec, &mut robot, 700);
     assert_eq!(cmds.last().unwrap().status, Status::PlanComplete);
     let timeout = cmds
@@ -781,6 +781,9 @@ fn a_grasp_moves_back_to_where_the_hand_first_closed() {
     // a hand that closed in the air and then went down to the object did not grasp
     let high = prepare(&plan(&[(at(0.3), 0), (at(0.2), 0b10), (at(0.05), 0b11)]));
     assert_eq!(high.transitions.as_slice(), &[Move, MoveClosed, Grasp]);
+    // nor did a hand that swept along the table closed
+    let flat = prepare(&plan(&[(at(0.2), 0), (at(0.02), 0b10), (at(0.03), 0b11)]));
+    assert_eq!(flat.transitions.as_slice(), &[Move, MoveClosed, Grasp]);
     // closed moves that end open again (a press) are no grasp
     let r = prepare(&plan(&[(at(0.2), 0), (at(0.02), 0b10), (at(0.2), 0)]));
     assert_eq!(r.transitions.as_slice(), &[Move, MoveClosed, Move]);
