@@ -31,7 +31,7 @@ def test_five_set_loss_is_the_training_loss():
     cam = torch.tensor(CAM, dtype=torch.float32)[None]
     gt = torch.tensor(ground_truth(ref, GT_POINTS), dtype=torch.float32)[None]
     start = torch.tensor(ref.tcp[0], dtype=torch.float32)[None]
-    five = _init(ref, cam, 5) + 0.01 * torch.randn(1, 5, 4)
+    five = _init(ref, cam, 5, along_path=False) + 0.01 * torch.randn(1, 5, 4)
     full = torch.cat((torch.zeros(1, 10, 4), five), 1)
     full[..., 2] = 1.0
     full[:, 10:] = five
@@ -67,3 +67,19 @@ def test_path_error_measures_what_the_segments_miss():
     assert abs(path_error(off, start, xyz, q=100) - 3.0) < 1e-9
     # the fitted pick-place path follows its expert within a few centimetres
     assert fit_oracle(_ref(), CAM, iters=100).fit_cm < 3.0
+
+
+def test_the_second_start_spreads_its_points_along_the_path():
+    # an expert that waits at its first point for most of the episode: evenly spaced in
+    # time, four of five starting points sit on the wait; along the path, none does
+    wait = np.repeat([[0.0, 0.6, 0.2]], 80, axis=0)
+    go = np.linspace([0.0, 0.6, 0.2], [0.1, 0.7, 0.05], 21)[1:]
+    tcp = np.concatenate((wait, go))
+    ref = Reference(
+        tcp=tcp, attributes=np.zeros((len(tcp), 1), np.uint8), success=True, object_start=tcp[-1]
+    )
+    cam = torch.tensor(CAM, dtype=torch.float32)[None]
+    in_time = _init(ref, cam, 5, along_path=False)[0, :, :2]
+    along = _init(ref, cam, 5, along_path=True)[0, :, :2]
+    assert (in_time[:4] - in_time[0]).abs().max() < 1e-6
+    assert (along[1:] - along[:-1]).norm(dim=-1).min() > 1e-3

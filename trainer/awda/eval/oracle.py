@@ -56,9 +56,16 @@ def five_set_loss(
     return set_loss(to_robot_frame(pred, camera), start, target, cfg)
 
 
-def _init(ref: Reference, camera: torch.Tensor, k: int) -> torch.Tensor:
-    """k waypoints at evenly spaced trajectory points (segment ends), in (u, v, w, a)."""
-    idx = np.round(np.linspace(0, ref.num_steps - 1, k + 1)[1:]).astype(int)
+def _init(ref: Reference, camera: torch.Tensor, k: int, along_path: bool) -> torch.Tensor:
+    """k waypoints at trajectory points (segment ends), in (u, v, w, a): evenly spaced in
+    time, or along the path's length (where the expert lingers, time-spaced points
+    bunch up)."""
+    if along_path:
+        arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(ref.tcp, axis=0), axis=1))))
+        marks = np.linspace(0.0, arc[-1], k + 1)[1:]
+        idx = np.minimum(np.searchsorted(arc, marks), ref.num_steps - 1)
+    else:
+        idx = np.round(np.linspace(0, ref.num_steps - 1, k + 1)[1:]).astype(int)
     pts = np.concatenate((ref.tcp[idx], LABEL_SCALE * ref.attributes[idx]), 1)
     pts = torch.tensor(pts, dtype=torch.float32)[None]
     return torch.cat((project(pts[..., :3], camera), pts[..., 3:]), -1)
@@ -103,16 +110,16 @@ def fit_oracle(
     target = torch.tensor(gt, dtype=torch.float32)[None]
     start = torch.tensor(ref.tcp[0], dtype=torch.float32)[None]
     a, b = SETS[-1]
-    pred = _init(ref, cam, b - a).requires_grad_(True)
-    adam = _Adam(pred, lr)
-    best, best_pred = float("inf"), pred.detach().clone()
-    for _ in range(iters):
-        loss = five_set_loss(pred, cam, start, target, cfg).sum()
-        if float(loss.detach()) < best:
-            best, best_pred = float(loss.detach()), pred.detach().clone()
-        (grad,) = torch.autograd.grad(loss, pred)
-        adam.step(grad)
-    five = best_pred
+    best, five = float("inf"), None
+    for along_path in (False, True):  # two starts, the lower loss kept
+        pred = _init(ref, cam, b - a, along_path).requires_grad_(True)
+        adam = _Adam(pred, lr)
+        for _ in range(iters):
+            loss = five_set_loss(pred, cam, start, target, cfg).sum()
+            if float(loss.detach()) < best:
+                best, five = float(loss.detach()), pred.detach().clone()
+            (grad,) = torch.autograd.grad(loss, pred)
+            adam.step(grad)
     xyz = back_project(five[..., :3], cam)[0].numpy().astype(np.float64)
     attr = five[0, :, 3:].numpy().astype(np.float64)
     bits = ((attr > THRESHOLD) * (1 << np.arange(attr.shape[1]))).sum(1).astype(int)
