@@ -158,11 +158,11 @@ fn expected_object(
 
 /// How far the hand must rise from where it closed to the grasp's waypoint for the
 /// closing to count as the grasp: the object came up with the hand. Measured on the
-/// oracle plans of the 45 training tasks and the shipped model's held-out plans
+/// oracle plans of the 45 training tasks and the shipped model's plans for eight of them
 /// (docs/BENCHMARKS.md, session 37): where moving the grasp back helped, the hand rose
 /// 5.8-13 cm (peg-insert-side, hammer, box-close); where it hurt, it closed in the air
 /// above the object (peg-unplug-side) or swept along the table closed (the model's
-/// sweep-into plans).
+/// hand-insert plans).
 pub const ROSE_WITH_THE_HAND: f32 = 0.05;
 
 /// Moves each grasp back to where the hand first closed: when free moves with the hand
