@@ -46,7 +46,7 @@ def trace(
         finally:
             runner.close()
     roll = rolls[0]
-    tcp, obj = np.asarray(roll.tcp), np.asarray(roll.obj)
+    tcp, obj, grip = np.asarray(roll.tcp), np.asarray(roll.obj), roll.grip
     print(
         f"{task} variation {variation}: success {row['success']}, steps {row['steps']}, "
         f"failure {row['failure']}, fit p95 {row['oracle_fit_cm']} cm, "
@@ -58,11 +58,15 @@ def trace(
         a, b = first, min(first + n, len(tcp) - 1)
         print(
             f"{first:4d}+{n:<4d} {prim:<8} wp {wp} {status:<22} tcp {_fmt(tcp[a])} -> "
-            f"{_fmt(tcp[b])}  object {_fmt(obj[a])} -> {_fmt(obj[b])}"
+            f"{_fmt(tcp[b])}  object {_fmt(obj[a])} -> {_fmt(obj[b])}  "
+            f"gripper {grip[a]:.2f} -> {grip[b]:.2f}"
         )
     if every:
         for t in range(0, len(tcp), every):
-            print(f"  step {t:4d} tcp {_fmt(tcp[t])} object {_fmt(obj[t])}")
+            print(
+                f"  step {t:4d} tcp {_fmt(tcp[t])} object {_fmt(obj[t])} "
+                f"gripper {grip[t]:.2f}"
+            )
 
 
 def main() -> None:

@@ -42,6 +42,7 @@ class Rollout:
     trace: list[list] = field(default_factory=list)  # [primitive, waypoint, status, first, n]
     tcp: list[list[float]] = field(default_factory=list)
     obj: list[list[float]] = field(default_factory=list)
+    grip: list[float] = field(default_factory=list)  # gripper opening, as sent
     depth_requests: int = 0
     summary: dict | None = None
     fault: RuntimeFault | None = None
@@ -164,6 +165,7 @@ class Bridge:
         want_depth = False
         out.tcp.append(_r(scene.tcp()))
         out.obj.append(_r(scene.observed(obs).object))
+        out.grip.append(round(float(scene.observed(obs).gripper), 3))
         for t in range(max_steps):
             if self.on_step is not None:
                 self.on_step(t)
@@ -187,6 +189,7 @@ class Bridge:
             out.steps = t + 1
             out.tcp.append(_r(scene.tcp()))
             out.obj.append(_r(scene.observed(obs).object))
+            out.grip.append(round(float(scene.observed(obs).gripper), 3))
             want_depth = bool(cmd.want_depth)
             if self.frame_every and out.steps % self.frame_every == 0:
                 out.frames.append(scene.rgb())
