@@ -669,6 +669,14 @@ fn a_grasp_expects_its_object_half_way_along_the_segment_into_it() {
     assert_eq!(start.plan, prepared.plan, "only the expected object moves");
 }
 
+/// How both detours end: the block held and carried out to `out`, after one timeout.
+fn assert_carried_out(exec: &awda_core::Executor, robot: &SimRobot, out: [f32; 3]) {
+    assert_eq!(robot.held, Some(0));
+    let b = robot.blocks[0].centre;
+    assert!((b[1] - out[1]).abs() < 0.015, "block at {b:?}");
+    assert_eq!(exec.summary(false).aborts, 1);
+}
+
 #[test]
 fn a_blocked_approach_from_above_takes_the_plans_own_path_and_grasps_in_place() {
     // coffee-pull: a spout 12-15 cm up over the object stops the raised approach, so
@@ -711,10 +719,7 @@ fn a_blocked_approach_from_above_takes_the_plans_own_path_and_grasps_in_place() 
         .all(|c| c.primitive == Primitive::Move && c.action.gripper == -1.0));
     // in place: no hover, so no depth asked for, and the object carried out
     assert!(cmds.iter().all(|c| !c.want_depth));
-    assert_eq!(robot.held, Some(0));
-    let b = robot.blocks[0].centre;
-    assert!((b[1] - out[1]).abs() < 0.015, "block at {b:?}");
-    assert_eq!(exec.summary(false).aborts, 1);
+    assert_carried_out(&exec, &robot, out);
 }
 
 #[test]
@@ -750,10 +755,7 @@ fn a_grasp_blocked_from_above_takes_the_plans_own_path_and_grasps_in_place() {
     assert_eq!(cmds[timeout].waypoint, 0, "back to the waypoint before");
     let after = &cmds[timeout + 1..];
     assert!(after.iter().all(|c| !c.want_depth), "in place: no hover");
-    assert_eq!(robot.held, Some(0));
-    let b = robot.blocks[0].centre;
-    assert!((b[1] - out[1]).abs() < 0.015, "block at {b:?}");
-    assert_eq!(exec.summary(false).aborts, 1);
+    assert_carried_out(&exec, &robot, out);
 }
 
 #[test]
