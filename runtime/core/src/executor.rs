@@ -519,11 +519,11 @@ impl Executor {
     }
 
     /// After the move to a waypoint raised for the grasp that follows ran out of steps,
-    /// or that grasp did with nothing in the hand: the way down onto the object from above is
-    /// blocked (coffee-pull's spout over the mug holds the hand on top of the machine). The plan's own path is taken instead,
-    /// once per grasp: back to the waypoint before (when a free move reaches it), then
-    /// to the raised waypoint as the plan gave it with the hand open, and the grasp
-    /// starts there in place.
+    /// or that grasp did with nothing in the hand: the way down onto the object from
+    /// above is blocked (coffee-pull's spout over the mug holds the hand on top of the
+    /// machine). The plan's own path is taken instead, once per grasp: back to the
+    /// waypoint before (when a free move reaches it), then to the raised waypoint as the
+    /// plan gave it with the hand open, and the grasp starts there in place.
     /// False, and the plan goes on as before, for any other timeout.
     fn detour(&mut self) -> bool {
         // a grasp that timed out holding nothing was blocked from above the same way

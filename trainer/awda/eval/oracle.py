@@ -110,7 +110,7 @@ def fit_oracle(
     target = torch.tensor(gt, dtype=torch.float32)[None]
     start = torch.tensor(ref.tcp[0], dtype=torch.float32)[None]
     a, b = SETS[-1]
-    best, five = float("inf"), None
+    best, five = float("inf"), _init(ref, cam, b - a, False)  # kept if iters is 0
     for along_path in (False, True):  # two starts, the lower loss kept
         pred = _init(ref, cam, b - a, along_path).requires_grad_(True)
         adam = _Adam(pred, lr)
