@@ -5,24 +5,11 @@ mod common;
 use awda_core::{plan_from_output, CameraModel, ExecutorEvent};
 use awda_schema::manifest::AttributeTiming;
 use awda_schema::message::{Command, State};
-use awda_schema::{AttributeMask, CameraMatrix, HoldReason, Plan, Primitive, Status, Waypoint};
+use awda_schema::{AttributeMask, CameraMatrix, HoldReason, Plan, Primitive, Status};
 use common::{
-    executor, executor_with_hand, executor_with_hand_for, executor_with_retries, profile, Block,
-    SimRobot,
+    executor, executor_with_hand, executor_with_hand_for, executor_with_retries, plan, profile,
+    Block, SimRobot,
 };
-
-fn plan(points: &[([f32; 3], u8)]) -> Plan {
-    let mut p = Plan::default();
-    for &(position, a) in points {
-        p.waypoints
-            .push(Waypoint {
-                position,
-                attributes: AttributeMask(a),
-            })
-            .unwrap();
-    }
-    p
-}
 
 /// Runs an episode to plan completion (or `max` steps); returns every command.
 fn run(exec: &mut awda_core::Executor, robot: &mut SimRobot, max: usize) -> Vec<Command> {

@@ -4,9 +4,11 @@
 mod common;
 
 use awda_schema::message::State;
+use awda_schema::Primitive;
 use awda_schema::Status;
-use awda_schema::{AttributeMask, Plan, Primitive, Waypoint};
-use common::{camera_pose, executor, executor_with_hand, observation, profile, render, Block};
+use common::{
+    camera_pose, executor, executor_with_hand, observation, plan, profile, render, Block,
+};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -43,16 +45,8 @@ fn control_steps_allocate_nothing() {
     let k = profile().eye_in_hand.intrinsics;
     let mut exec = Box::new(executor());
     exec.start_episode(1, k);
-    let mut plan = Plan::default();
-    for (position, a) in [([0.3, 0.7, 0.2], 0u8), ([0.0, 0.7, 0.02], 1)] {
-        plan.waypoints
-            .push(Waypoint {
-                position,
-                attributes: AttributeMask(a),
-            })
-            .unwrap();
-    }
-    exec.set_plan(&plan).unwrap();
+    exec.set_plan(&plan(&[([0.3, 0.7, 0.2], 0), ([0.0, 0.7, 0.02], 1)]))
+        .unwrap();
 
     // without localisation: a free-space move
     let s = State {
@@ -88,15 +82,7 @@ fn control_steps_allocate_nothing() {
     };
     let data = render(&k, &pose, &[block], Some(0.05));
     exec.start_episode(2, k);
-    let mut grasp = Plan::default();
-    grasp
-        .waypoints
-        .push(Waypoint {
-            position: [0.04, 0.71, 0.02],
-            attributes: AttributeMask(1),
-        })
-        .unwrap();
-    exec.set_plan(&grasp).unwrap();
+    exec.set_plan(&plan(&[([0.04, 0.71, 0.02], 1)])).unwrap();
     let mut located = 0;
     let n = allocations_during(|| {
         for i in 0..2 {
@@ -121,15 +107,7 @@ fn control_steps_allocate_nothing() {
     // a move with the hand closed, then the plan's end, settling on its last waypoint
     let mut exec = Box::new(executor_with_hand());
     exec.start_episode(3, k);
-    let mut closed = Plan::default();
-    closed
-        .waypoints
-        .push(Waypoint {
-            position: [0.0, 0.7, 0.15],
-            attributes: AttributeMask(0b10),
-        })
-        .unwrap();
-    exec.set_plan(&closed).unwrap();
+    exec.set_plan(&plan(&[([0.0, 0.7, 0.15], 0b10)])).unwrap();
     let mut last = None;
     let n = allocations_during(|| {
         for i in 0..20 {
@@ -164,21 +142,13 @@ fn blocked_approach_detour() {
     let scale = profile().action.metres_per_unit;
     let mut exec = Box::new(executor_with_hand());
     exec.start_episode(4, k);
-    let mut plan = Plan::default();
-    for (position, a) in [
-        ([0.0, 0.6, 0.1], 0u8),
+    exec.set_plan(&plan(&[
+        ([0.0, 0.6, 0.1], 0),
         ([0.0, 0.75, 0.02], 0),
         ([0.0, 0.75, 0.02], 0b11),
         ([0.0, 0.62, 0.02], 0b11),
-    ] {
-        plan.waypoints
-            .push(Waypoint {
-                position,
-                attributes: AttributeMask(a),
-            })
-            .unwrap();
-    }
-    exec.set_plan(&plan).unwrap();
+    ]))
+    .unwrap();
     let mut tcp = [0.0, 0.6, 0.1];
     let (mut grasped, mut last) = (false, Status::Running);
     let n = allocations_during(|| {

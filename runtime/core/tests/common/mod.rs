@@ -4,7 +4,21 @@
 
 use awda_core::{Executor, Limits, TransitionTable};
 use awda_schema::message::{Command, State};
-use awda_schema::{Pose, RobotProfile, Vec3};
+use awda_schema::{AttributeMask, Plan, Pose, RobotProfile, Vec3, Waypoint};
+
+/// A plan of `(position, attribute bits)` waypoints.
+pub fn plan(points: &[([f32; 3], u8)]) -> Plan {
+    let mut p = Plan::default();
+    for &(position, a) in points {
+        p.waypoints
+            .push(Waypoint {
+                position,
+                attributes: AttributeMask(a),
+            })
+            .unwrap();
+    }
+    p
+}
 
 /// The shipped Meta-World Sawyer profile.
 pub fn profile() -> RobotProfile {
