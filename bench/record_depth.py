@@ -13,11 +13,11 @@ runtime/core/tests/recorded.rs localise the object in them.
 
 from __future__ import annotations
 
-import argparse
 import tempfile
 from pathlib import Path
 
 import numpy as np
+from episode_args import episode_parser
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -117,16 +117,7 @@ def record(
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--task", required=True)
-    ap.add_argument("--seed", type=int, default=0, help="as awda eval --seed")
-    ap.add_argument(
-        "--episode", type=int, default=0, help="episode index under that seed"
-    )
-    ap.add_argument(
-        "--profile", default=str(REPO / "profiles" / "metaworld-sawyer.toml")
-    )
-    ap.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
+    ap = episode_parser(__doc__)
     ap.add_argument(
         "--out", default=str(REPO / "runtime" / "core" / "tests" / "fixtures")
     )

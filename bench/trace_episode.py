@@ -11,13 +11,10 @@ object and the gripper opening where the stretch begins and ends. It is the tool
 
 from __future__ import annotations
 
-import argparse
 import tempfile
-from pathlib import Path
 
 import numpy as np
-
-REPO = Path(__file__).resolve().parents[1]
+from episode_args import episode_parser
 
 
 def _fmt(v: list[float]) -> str:
@@ -70,16 +67,7 @@ def trace(
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--task", required=True)
-    ap.add_argument("--seed", type=int, default=0, help="as awda eval --seed")
-    ap.add_argument(
-        "--episode", type=int, default=0, help="episode index under that seed"
-    )
-    ap.add_argument(
-        "--profile", default=str(REPO / "profiles" / "metaworld-sawyer.toml")
-    )
-    ap.add_argument("--runtime", default=None, help="awda-run binary (default: found)")
+    ap = episode_parser(__doc__)
     ap.add_argument("--every", type=int, default=0, help="also print every N-th step")
     a = ap.parse_args()
     trace(a.task, a.seed, a.episode, a.profile, a.runtime, a.every)
