@@ -170,7 +170,10 @@ pub const ROSE_WITH_THE_HAND: f32 = 0.05;
 /// "object in gripper" turned on only later, as the object rose with the hand. The first
 /// closed move becomes the grasp and the rest of the run carries. Left alone: a run from
 /// the plan's first waypoint (no waypoint before it to come from above), and a run in
-/// which the hand rises less than [`ROSE_WITH_THE_HAND`] to the grasp's waypoint.
+/// which the hand rises less than [`ROSE_WITH_THE_HAND`] to the grasp's waypoint. Such a
+/// flat run of two or more moves runs with the hand open instead: closed, it took
+/// sweep-into's cube early, the raise before the grasp lifted it and the grasp's hover
+/// dropped it (held-out oracle 0.96 -> 0.98; docs/BENCHMARKS.md, session 38).
 fn grasp_at_first_closing(t: &mut [Transition], waypoints: &[Waypoint]) {
     for i in 0..t.len() {
         if t[i] != Transition::Grasp {
@@ -181,7 +184,15 @@ fn grasp_at_first_closing(t: &mut [Transition], waypoints: &[Waypoint]) {
             j -= 1;
         }
         let z = |k: usize| waypoints[k].position[2];
-        if j == i || j == 0 || z(i) - z(j) < ROSE_WITH_THE_HAND {
+        if j == i || j == 0 {
+            continue;
+        }
+        if z(i) - z(j) < ROSE_WITH_THE_HAND {
+            if i - j >= 2 {
+                for x in &mut t[j..i] {
+                    *x = Transition::Move;
+                }
+            }
             continue;
         }
         t[j] = Transition::Grasp;

@@ -773,6 +773,16 @@ fn a_grasp_moves_back_to_where_the_hand_first_closed() {
     // nor did a hand that swept along the table closed
     let flat = prepare(&plan(&[(at(0.2), 0), (at(0.02), 0b10), (at(0.03), 0b11)]));
     assert_eq!(flat.transitions.as_slice(), &[Move, MoveClosed, Grasp]);
+    // a flat closed run of two goes open: closed, the raise before the grasp would lift
+    // the object and the grasp's hover drop it (sweep-into's `0 2 2 3`)
+    let long = prepare(&plan(&[
+        (at(0.2), 0),
+        (at(0.02), 0b10),
+        (at(0.03), 0b10),
+        (at(0.04), 0b11),
+    ]));
+    assert_eq!(long.transitions.as_slice(), &[Move, Move, Move, Grasp]);
+    assert_eq!(long.raised, 0b100, "the grasp's predecessor is raised");
     // closed moves that end open again (a press) are no grasp
     let r = prepare(&plan(&[(at(0.2), 0), (at(0.02), 0b10), (at(0.2), 0)]));
     assert_eq!(r.transitions.as_slice(), &[Move, MoveClosed, Move]);
