@@ -50,6 +50,10 @@ def test_run_weights_picks_the_average_where_there_is_one() -> None:
     assert run_weights({"model": {"w": 1}}) == {"w": 1}
     with pytest.raises(ValueError, match="no averaged"):
         run_weights({"model": {"w": 1}}, "ema")
+    slow = {**both, "ema_slow": {"w": 3}}
+    assert run_weights(slow) == {"w": 2} and run_weights(slow, "ema_slow") == {"w": 3}
+    with pytest.raises(ValueError, match="no slow average"):
+        run_weights(both, "ema_slow")
 
 
 @pytest.fixture(scope="module")
@@ -58,7 +62,8 @@ def data(tmp_path_factory) -> Path:
 
 
 def test_a_run_keeps_resumes_and_exports_its_average(data: Path, tmp_path: Path) -> None:
-    over = [f"data.root={data}", "ema=0.8", "lr_decay=0.5", "log_every=1", "val_every=1000"]
+    over = [f"data.root={data}", "ema=0.5", "ema_slow=0.95", "lr_decay=0.5", "log_every=1"]
+    over.append("val_every=1000")
     cfg = load_config("quick", [*over, "steps=12", "ckpt_every=6"]).resolved()
     train(cfg, tmp_path / "b")
     *_, half, last = list_checkpoints(tmp_path / "b" / "checkpoints")
@@ -67,8 +72,11 @@ def test_a_run_keeps_resumes_and_exports_its_average(data: Path, tmp_path: Path)
     train(cfg, tmp_path / "b")
     a = load_checkpoint(last)
     assert load_checkpoint(half)["step"] == 6 and a["step"] == 12
-    for k, v in b["ema"].items():  # the average resumes exactly, like the weights
-        torch.testing.assert_close(a["ema"][k], v, rtol=1e-5, atol=1e-6)
+    for key in ("ema", "ema_slow"):  # both averages resume exactly, like the weights
+        for k, v in b[key].items():
+            torch.testing.assert_close(a[key][k], v, rtol=1e-5, atol=1e-6)
+    apart = [(b["ema"][k] - v).abs().max().item() for k, v in b["ema_slow"].items()]
+    assert max(apart) > 1e-5  # the slow average is its own
     moved = [(b["ema"][k] - v).abs().max().item() for k, v in b["model"].items()]
     assert max(moved) > 1e-4  # the average is not the weights
     with (tmp_path / "b" / "train.csv").open() as f:
@@ -79,6 +87,9 @@ def test_a_run_keeps_resumes_and_exports_its_average(data: Path, tmp_path: Path)
     raw = export_run(tmp_path / "b", tmp_path / "raw.onnx", weights="raw")
     assert ema["max_abs_error"] <= 1e-4 and raw["max_abs_error"] <= 1e-4
     assert (tmp_path / "ema.onnx").read_bytes() != (tmp_path / "raw.onnx").read_bytes()
+    slow = export_run(tmp_path / "b", tmp_path / "slow.onnx", weights="ema_slow")
+    assert slow["max_abs_error"] <= 1e-4
+    assert read_manifest(tmp_path / "slow.onnx")["model_id"].endswith("-slow")
     # an ensemble of a run with itself plans what the run plans
     export_ensemble([tmp_path / "b", tmp_path / "b"], tmp_path / "ens.onnx", weights="ema")
     one, two = (np.load(tmp_path / f"{m}.onnx.golden.npz")["waypoints"] for m in ("ema", "ens"))

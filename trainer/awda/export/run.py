@@ -84,7 +84,7 @@ def export_run(
     float16 weights (`export_onnx`); returns the report."""
     cfg, state, net, weights = _load_run(run_dir, checkpoint, weights)
     real, camera = _real_inputs(cfg, 2)
-    raw = "-raw" if weights == "raw" and "ema" in state else ""
+    raw = {"raw": "-raw" if "ema" in state else "", "ema_slow": "-slow"}.get(weights, "")
     f16 = "-f16" if half else ""
     # the rule is on the outputs, so a run trained without it can be exported with it
     grasp = "-grasp" if cfg.model.grasp_at_object else ""

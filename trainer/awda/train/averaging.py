@@ -55,14 +55,20 @@ def lr_factor(progress: float, decay: float, floor: float) -> float:
     return 1.0 - (1.0 - floor) * min(1.0, (progress - start) / decay)
 
 
-WEIGHTS = ("auto", "ema", "raw")  # the choices of `--weights` (export, report)
+# the choices of `--weights` (export, report); "ema_slow" is the run's second, slower
+# average (`ema_slow`), kept for comparison and never chosen by "auto"
+WEIGHTS = ("auto", "ema", "raw", "ema_slow")
 
 
 def run_weights(state: dict, which: str = "auto") -> dict[str, torch.Tensor]:
-    """A checkpoint's weights: "ema" (the average), "raw" (the optimiser's), or "auto"
-    (the average where the run kept one)."""
+    """A checkpoint's weights: "ema" (the average), "raw" (the optimiser's), "ema_slow"
+    (the second average), or "auto" (the average where the run kept one)."""
     if which not in WEIGHTS:
         raise ValueError(f"weights are auto, ema or raw, not {which!r}")
     if which == "ema" and "ema" not in state:
         raise ValueError("this checkpoint has no averaged weights (the run had ema: 0)")
+    if which == "ema_slow":
+        if "ema_slow" not in state:
+            raise ValueError("this checkpoint has no slow average (the run had ema_slow: 0)")
+        return state["ema_slow"]
     return state["ema"] if which != "raw" and "ema" in state else state["model"]

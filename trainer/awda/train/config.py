@@ -34,6 +34,7 @@ RUN_LENGTH_KEYS = (
 # a run from before them still resumes. A dotted key names a nested setting.
 LATER_KEYS = {
     "ema": 0.0,
+    "ema_slow": 0.0,
     "lr_decay": 0.0,
     "lr_floor": 0.1,
     "augment.zoom_out": False,
@@ -147,6 +148,10 @@ class Config:
     # Per-step decay of the weights' moving average, which validation, reports and export
     # use; 0: no average, the optimiser's weights are the model.
     ema: float = 0.0
+    # A second, slower average kept beside `ema` for comparison: checkpointed and
+    # exportable (`--weights ema_slow`), never validated, selected or exported by itself;
+    # it does not change training. 0: none.
+    ema_slow: float = 0.0
     # After training, with `ema`: the exported weights (the average or the optimiser's) are
     # the ones with more closed-loop successes on `select_episodes` new variations of each
     # probe training task through `awda-run` (train/select.py); 0: the average. The seed is

@@ -234,6 +234,9 @@ def _train(cfg: Config, run_dir: Path, init: str | Path | None) -> dict[str, Any
     ema = WeightAverage(model, cfg.ema) if cfg.ema else None
     if ema and state is not None:
         ema.load_state_dict(state["ema"])
+    slow = WeightAverage(model, cfg.ema_slow) if cfg.ema_slow else None
+    if slow and state is not None and "ema_slow" in state:
+        slow.load_state_dict(state["ema_slow"])
     judged = ema.module if ema else model  # what validation sees and export ships
     net: torch.nn.Module = model
     if dist.world > 1:
@@ -279,8 +282,9 @@ def _train(cfg: Config, run_dir: Path, init: str | Path | None) -> dict[str, Any
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        if ema:
-            ema.update(model, step)
+        for average in (ema, slow):
+            if average:
+                average.update(model, step)
         step += 1
         t_data, t_step = t_data + t1 - t0, t_step + time.perf_counter() - t1
         bar.update(1)
@@ -324,6 +328,7 @@ def _train(cfg: Config, run_dir: Path, init: str | Path | None) -> dict[str, Any
                     "model": model.state_dict(),
                     "optim": opt.state_dict(),
                     **({"ema": ema.state_dict()} if ema else {}),
+                    **({"ema_slow": slow.state_dict()} if slow else {}),
                     "rng": torch.get_rng_state(),
                     "config": cfg.to_dict(),
                     "config_hash": cfg.hash(),
