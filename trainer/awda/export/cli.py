@@ -49,7 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--weights",
         choices=WEIGHTS,
         default="auto",
-        help="the averaged weights (auto: where the run kept them) or the optimiser's",
+        help="the averaged weights (auto: where the run kept them), the optimiser's, or "
+        "the second, slower average (ema_slow)",
     )
     p.add_argument(
         "--half-weights",
