@@ -81,3 +81,26 @@ def test_bad_profile_with_workers_is_an_error_not_a_hang(tmp_path, fake_runtime)
     spec = EpisodeSpec("button-press-v3", 0, 0, None, None)
     with pytest.raises(ValueError, match="not a valid robot profile"):
         run_episodes([spec], s, workers=2, on_row=lambda _r: None)
+
+
+def test_a_folder_resumes_only_with_the_runtime_and_profile_that_ran_it(tmp_path, fake_runtime):
+    import pytest
+
+    from awda.eval.evaluate import check_setup
+    from awda.eval.results import append_row
+
+    out = tmp_path / "eval"
+    out.mkdir()
+    check_setup(out, fake_runtime, DEFAULT_PROFILE)
+    other = tmp_path / "other.toml"
+    other.write_text(Path(DEFAULT_PROFILE).read_text() + "\n# changed\n")
+    check_setup(out, fake_runtime, str(other))  # no episodes yet: the new setup is taken
+    row = {"model": "oracle", "mode": "oracle", "task": "reach-v3", "episode": 0}
+    append_row(out / "episodes.jsonl", row)
+    check_setup(out, fake_runtime, str(other))  # the same setup resumes
+    with pytest.raises(ValueError, match="another profile"):
+        check_setup(out, fake_runtime, DEFAULT_PROFILE)
+    rebuilt = tmp_path / "awda-run-rebuilt"
+    rebuilt.write_bytes(Path(fake_runtime).read_bytes() + b"\n")
+    with pytest.raises(ValueError, match="another runtime: pass a new --out"):
+        check_setup(out, str(rebuilt), str(other))

@@ -74,7 +74,7 @@ def default_profile(tasks: str, metaworld: Path) -> Path:
 
 def cmd_eval(args: argparse.Namespace) -> int:
     from awda.eval.episodes import resolve_tasks
-    from awda.eval.evaluate import evaluate
+    from awda.eval.evaluate import check_setup, evaluate
     from awda.eval.runtime_process import DEFAULT_PROFILE, find_runtime
 
     out = Path(args.out)
@@ -84,6 +84,10 @@ def cmd_eval(args: argparse.Namespace) -> int:
     if not models and not args.oracle and not args.baseline:
         print("nothing to evaluate: give --model, --run [--checkpoints], --oracle or --baseline")
         return 2
+    runtime = str(find_runtime(args.runtime))
+    profile = args.profile or str(default_profile(args.tasks, DEFAULT_PROFILE))
+    out.mkdir(parents=True, exist_ok=True)
+    check_setup(out, runtime, profile)
     summary = evaluate(
         models=models,
         oracle=args.oracle,
@@ -93,8 +97,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         workers=args.workers,
         out=out,
         data_root=Path(args.data) if args.data else None,
-        runtime=str(find_runtime(args.runtime)),
-        profile=args.profile or str(default_profile(args.tasks, DEFAULT_PROFILE)),
+        runtime=runtime,
+        profile=profile,
         pictures=not args.no_pictures,
         video_every=args.video_every,
         max_steps=args.max_steps,

@@ -17,6 +17,33 @@ from awda.eval.runner import RunSettings, run_episodes
 BASELINES = ("copy-demo", "shift-demo")
 
 
+def _digest(path: str | Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def check_setup(out: Path, runtime: str, profile: str) -> None:
+    """`awda eval` resumes a folder only with the runtime and profile that ran its
+    episodes: they would otherwise be reported as this setup's. A folder without episodes
+    takes the setup given (`setup.json`); one with them and another binary or profile is
+    refused."""
+    from awda.link.manifest import write_atomic
+
+    setup = {"runtime_sha256": _digest(runtime), "profile_sha256": _digest(profile)}
+    path = out / "setup.json"
+    if path.is_file() and results.done_keys(out / "episodes.jsonl"):
+        before = json.loads(path.read_text())
+        changed = [k.removesuffix("_sha256") for k, v in setup.items() if before.get(k) != v]
+        if changed:
+            raise ValueError(
+                f"{out} holds episodes run with another {' and '.join(changed)}: "
+                "pass a new --out (or delete the folder) to evaluate this one"
+            )
+        return
+    write_atomic(path, (json.dumps(setup, indent=1) + "\n").encode())
+
+
 def manifest_path(model: Path) -> Path:
     """`<model>.onnx.manifest.json` (what `awda export` writes), else `<name>.manifest.json`."""
     beside = Path(f"{model}.manifest.json")
