@@ -84,11 +84,11 @@ def export_run(
     float16 weights (`export_onnx`); returns the report."""
     cfg, state, net, weights = _load_run(run_dir, checkpoint, weights)
     real, camera = _real_inputs(cfg, 2)
-    raw = {"raw": "-raw" if "ema" in state else "", "ema_slow": "-slow"}.get(weights, "")
+    which = {"raw": "-raw" if "ema" in state else "", "ema_slow": "-slow"}.get(weights, "")
     f16 = "-f16" if half else ""
     # the rule is on the outputs, so a run trained without it can be exported with it
     grasp = "-grasp" if cfg.model.grasp_at_object else ""
-    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{grasp}{raw}{f16}"
+    model_id = f"awda-{cfg.preset}-{state['config_hash'][:8]}-s{state['step']}{grasp}{which}{f16}"
     out = Path(out) if out else Path(run_dir) / "export" / f"{model_id}.onnx"
     report = export_onnx(net, out, _manifest(cfg, state, model_id, camera), real, half)
     report["checkpoint"] = state["path"]

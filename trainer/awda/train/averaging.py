@@ -64,7 +64,7 @@ def run_weights(state: dict, which: str = "auto") -> dict[str, torch.Tensor]:
     """A checkpoint's weights: "ema" (the average), "raw" (the optimiser's), "ema_slow"
     (the second average), or "auto" (the average where the run kept one)."""
     if which not in WEIGHTS:
-        raise ValueError(f"weights are auto, ema or raw, not {which!r}")
+        raise ValueError(f"weights are one of {', '.join(WEIGHTS)}, not {which!r}")
     if which == "ema" and "ema" not in state:
         raise ValueError("this checkpoint has no averaged weights (the run had ema: 0)")
     if which == "ema_slow":
