@@ -79,7 +79,7 @@ def test_bf16_auto_follows_the_cpu_and_other_words_are_refused(monkeypatch) -> N
 
 
 def test_settings_added_later_keep_older_runs_resumable() -> None:
-    """A run from before `ema`, `lr_decay`, `augment.zoom_out`, `model.moved_cue`,
+    """A run from before `ema`, `ema_slow`, `lr_decay`, `augment.zoom_out`, `model.moved_cue`,
     `loss.heatmap_weight`, `loss.attr_from`, `augment.shared_colour`, `model.object_maps`,
     `model.object_select`, `loss.objects_weight`, `model.grasp_at_object` and
     `model.grasp_timing` existed has
@@ -91,7 +91,7 @@ def test_settings_added_later_keep_older_runs_resumable() -> None:
 
     cfg = load_config("quick")
     d = cfg.to_dict()
-    for key in (*RUN_LENGTH_KEYS, "ema", "lr_decay", "lr_floor"):
+    for key in (*RUN_LENGTH_KEYS, "ema", "ema_slow", "lr_decay", "lr_floor"):
         d.pop(key)
     d["data"].pop("num_workers")
     d["augment"].pop("zoom_out")
