@@ -3,7 +3,7 @@
 Usage: .venv/bin/python bench/train_throughput.py --preset cpu [--data data/metaworld-small]
        [--batch 30] [--steps 3] [--threads 2] [--set key=value ...] [--profile]
        [--init RUN/checkpoints/step_N.pt] [--malloc keep|glibc] [--denormals flush|keep]
-       [--cold]
+       [--cold] [--compile]
 Data loading is timed on its own (one batch built in the main process, as one loader worker
 does it), then forward + backward + AdamW step on prepared batches, so the two costs are
 separated even though a run overlaps them with `data.num_workers` >= 1.
@@ -57,6 +57,11 @@ def main() -> None:
         action="store_true",
         help="no cache warming: quicker, and the data figure includes decoding",
     )
+    p.add_argument(
+        "--compile",
+        action="store_true",
+        help="torch.compile the network (inductor); its compile time is reported",
+    )
     a = p.parse_args()
     torch.set_flush_denormal(a.denormals == "flush")
     torch.set_num_threads(a.threads)
@@ -103,16 +108,20 @@ def main() -> None:
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optim"])
 
+    net = torch.compile(model) if a.compile else model
+
     def step(x: dict) -> None:  # the training loop's own step (awda.train.loop)
         demo, obs = asymmetric_demo_mixup(
             x["demo"].float() / 255, x["obs"].float() / 255, 1.0
         )
-        loss, _, _ = step_loss(model, x, demo, obs, cfg)
+        loss, _, _ = step_loss(net, x, demo, obs, cfg)
         opt.zero_grad()
         loss.backward()
         opt.step()
 
-    step(batches[0])  # warm-up
+    t0 = time.perf_counter()
+    step(batches[0])  # warm-up (and with --compile, the compilation)
+    warm_s = time.perf_counter() - t0
     t0, r0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
     for x in batches[1:]:
         step(x)
@@ -133,6 +142,7 @@ def main() -> None:
         f"{count_parameters(model) / 1e6:.2f} M params, batch {b}, {a.threads} threads, "
         f"{platform.processor() or platform.machine()}, torch {torch.__version__}"
     )
+    print(f"first step    {warm_s:7.2f} s (compiled: {a.compile})")
     print(
         f"data loading  {data_s:7.2f} s/batch ({b / data_s:6.1f} samples/s, one process)"
     )
