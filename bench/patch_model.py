@@ -5,9 +5,12 @@ surgery, for closed-loop experiments (docs/BENCHMARKS.md, session 39):
   graph's u8 -> float casts, bilinear as the training crop's `grid_sample`, and the
   output's (u, v) divided by the factors: the net sees images at the training crop's
   mean magnification (1.078 x 1.057 for the default crop), at which it learnt depth;
-- `--depth-offset D`: D metres added to every waypoint's camera depth w.
+- `--depth-offset D`: D metres added to every waypoint's camera depth w;
+- `--per-frame-convs`: what `awda export` now does to every graph
+  (`awda.export.per_frame_conv`), for a file exported before it.
 
-Writes the model and its manifest (the model id suffixed "-patched").
+Writes the model and its manifest; a zoom or an offset suffixes the model id "-patched"
+(per-frame convolutions compute the same function and keep it).
 
     python bench/patch_model.py models/metaworld-cpu.onnx out/models/M.onnx --zoom 1.078 1.057
 """
@@ -20,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import onnx
+from awda.export.per_frame_conv import split_batched_convs
 from awda.link.manifest import ONNX_METADATA_KEY
 from onnx import helper, numpy_helper
 
@@ -121,16 +125,20 @@ def main() -> None:
     ap.add_argument("out")
     ap.add_argument("--zoom", type=float, nargs=2, metavar=("SU", "SV"))
     ap.add_argument("--depth-offset", type=float, default=0.0, metavar="METRES")
+    ap.add_argument("--per-frame-convs", action="store_true")
     args = ap.parse_args()
     model = onnx.load(args.model)
     if args.zoom:
         model = add_zoom(model, *args.zoom)
     if args.depth_offset:
         model = add_depth_offset(model, args.depth_offset)
+    if args.per_frame_convs:
+        print(f"{split_batched_convs(model)} convolutions split per frame")
     (meta,) = [p for p in model.metadata_props if p.key == ONNX_METADATA_KEY]
     manifest = json.loads(meta.value)
-    manifest["model_id"] += "-patched"
-    meta.value = json.dumps(manifest, indent=2)
+    if args.zoom or args.depth_offset:
+        manifest["model_id"] += "-patched"
+        meta.value = json.dumps(manifest, indent=2)
     onnx.checker.check_model(model)
     onnx.save(model, args.out)
     Path(f"{args.out}.manifest.json").write_text(meta.value + "\n")

@@ -20,6 +20,7 @@ from torch import nn
 
 from awda.export.half import round_to_half, store_half
 from awda.export.manifest import manifest_json
+from awda.export.per_frame_conv import split_batched_convs
 from awda.link.manifest import ONNX_METADATA_KEY as METADATA_KEY
 from awda.model.net import WaypointNet
 from awda.model.waypoints import SETS
@@ -134,6 +135,7 @@ def export_onnx(
         )
     model = onnx.load(str(path))
     halved = store_half(model) if half else 0
+    per_frame = split_batched_convs(model)  # tract's faster convolution path
     text = manifest_json(manifest)
     del model.metadata_props[:]
     model.metadata_props.add(key=METADATA_KEY, value=text)
@@ -154,6 +156,7 @@ def export_onnx(
         "real_inputs": len(real_inputs or []),
         "bytes": path.stat().st_size,
         "float16_tensors": halved,
+        "per_frame_convs": per_frame,
     }
 
 
