@@ -262,9 +262,10 @@ def _train(cfg: Config, run_dir: Path, init: str | Path | None) -> dict[str, Any
     t_data = t_step = 0.0
     budget = cfg.minutes * 60 if cfg.minutes else float("inf")
     t_start = time.perf_counter() - elapsed
-    while step < cfg.steps:
-        if time.perf_counter() - t_start >= budget:  # resumed with the budget spent
-            break
+    # Decided once: a check at each step's top could end the run between the step that
+    # missed the budget and the next, with no last validation or checkpoint.
+    spent = elapsed >= budget  # resumed with the budget spent
+    while step < cfg.steps and not spent:
         t0 = time.perf_counter()
         batch = {k: v.to(dist.device) for k, v in next(batches).items()}
         t1 = time.perf_counter()
