@@ -37,7 +37,7 @@ def _real_inputs(cfg: Any, count: int) -> tuple[list[tuple[np.ndarray, np.ndarra
     return inputs, camera
 
 
-def _load_run(
+def load_run(
     run_dir: str | Path, checkpoint: str | Path | None, weights: str
 ) -> tuple[Any, dict, WaypointNet, str]:
     """(resolved config, checkpoint state, net in eval mode, the weights it holds)."""
@@ -82,7 +82,7 @@ def export_run(
     """Export head 0 of the run's newest (or the given) checkpoint; `weights` "auto" is
     what the run chose for it (train/select.py), else its average where kept; `half`:
     float16 weights (`export_onnx`); returns the report."""
-    cfg, state, net, weights = _load_run(run_dir, checkpoint, weights)
+    cfg, state, net, weights = load_run(run_dir, checkpoint, weights)
     real, camera = _real_inputs(cfg, 2)
     which = {"raw": "-raw" if "ema" in state else "", "ema_slow": "-slow"}.get(weights, "")
     f16 = "-f16" if half else ""
@@ -102,7 +102,7 @@ def export_ensemble(
     weights `weights` resolves to) as one model. The runs must share the model config
     (`export_onnx` checks) and the data's camera; the first run's data and real inputs
     fill the manifest. `half`: float16 weights (`export_onnx`)."""
-    loaded = [_load_run(r, None, weights) for r in run_dirs]
+    loaded = [load_run(r, None, weights) for r in run_dirs]
     cfg, state = loaded[0][0], loaded[0][1]
     real, camera = _real_inputs(cfg, 2)
     for run, (c, *_) in zip(run_dirs[1:], loaded[1:], strict=True):

@@ -1,0 +1,95 @@
+"""Where a demo-path model's depth errors come from. Over a run's fixed pairs of the
+validation split and of the eval pool, prints the camera-depth error (cm; its mean signed, + = too deep)
+and image error (px at the model's input size) of each part the plan is built from: the
+object's and the goal's points in demo frame 0 ("then") and in o1 ("now"), their move
+(now - then, what the plan adds to the demo's path), and the tool's point read in every
+demo frame (the path itself). It needs a run with the `moved` displacement head.
+
+    python bench/depth_sources.py --run runs/s39-s0 [--pairs 240] [--weights auto]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import defaultdict
+
+import torch
+
+Rows = defaultdict[str, list[torch.Tensor]]
+
+
+def _errors(
+    out: dict[str, torch.Tensor],
+    batch: dict[str, torch.Tensor],
+    half: float,
+    rows: Rows,
+) -> None:
+    """Append this batch's per-part errors to `rows`; `half`: pixels per unit of the
+    normalised image coordinates."""
+    from awda.model.waypoints import project
+
+    known = batch["scene_known"] > 0
+    cam = batch["camera"].double()
+    truth = project(
+        batch["scene_xyz"].double(), cam
+    ).float()  # object then, now; goal then, now
+    scene = out["scene"].float()
+    parts = {"object then": 0, "object now": 1, "goal now": 3}
+    for name, i in parts.items():
+        rows[f"{name} w"].append(100 * (scene[:, i, 2] - truth[:, i, 2])[known])
+        rows[f"{name} uv"].append(
+            half * (scene[:, i, :2] - truth[:, i, :2]).norm(dim=-1)[known]
+        )
+    move, true_move = scene[:, 1] - scene[:, 0], truth[:, 1] - truth[:, 0]
+    rows["object move w"].append(100 * (move[:, 2] - true_move[:, 2])[known])
+    rows["object move uv"].append(
+        half * (move[:, :2] - true_move[:, :2]).norm(dim=-1)[known]
+    )
+    rows["true object move w"].append(100 * true_move[:, 2][known])
+    tool = project(batch["demo_tcp"].double(), cam).float()  # [B, T, 3]
+    rows["demo tool w"].append(
+        100 * (out["points"][:, :-1, 2] - tool[..., 2]).flatten()
+    )
+    rows["demo tool uv"].append(
+        half * (out["points"][:, :-1, :2] - tool[..., :2]).norm(dim=-1).flatten()
+    )
+
+
+@torch.no_grad()
+def main() -> None:
+    from awda.export.run import load_run
+    from awda.train.samples import FixedPairs, open_stores
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--run", required=True)
+    ap.add_argument("--pairs", type=int, default=240)
+    ap.add_argument("--weights", default="auto", help="auto, raw, ema or ema_slow")
+    args = ap.parse_args()
+    cfg, _, net, weights = load_run(args.run, None, args.weights)
+    if net.moved is None:
+        raise SystemExit(f"{args.run}: no `moved` displacement head to take apart")
+    net.eval()
+    store, demo_store = open_stores(cfg)
+    print(
+        f"{args.run} ({weights} weights); median |error|, mean (signed), 90th percentile"
+    )
+    for split in ("val", "eval"):
+        pairs = FixedPairs(store, cfg, split, args.pairs, demo_store=demo_store)
+        rows: Rows = defaultdict(list)
+        for batch in torch.utils.data.DataLoader(pairs, batch_size=30):
+            out = net.forward_all(
+                batch["demo"].float() / 255, batch["obs"].float() / 255
+            )
+            _errors(out, batch, cfg.model.image_size / 2, rows)
+        print(f"{split} ({len(pairs)} pairs)")
+        for name, parts in rows.items():
+            v = torch.cat(parts)
+            unit = "cm" if name.endswith(" w") else "px"
+            print(
+                f"  {name:20s} {v.abs().median():6.2f} {unit}  mean {v.mean():+6.2f}"
+                f"  p90 {v.abs().quantile(0.9):6.2f}  (n={len(v)})"
+            )
+
+
+if __name__ == "__main__":
+    main()
