@@ -1,9 +1,9 @@
 """Where a demo-path model's depth errors come from. Over a run's fixed pairs of the
-validation split and of the eval pool, prints the camera-depth error (cm; its mean signed, + = too deep)
-and image error (px at the model's input size) of each part the plan is built from: the
-object's and the goal's points in demo frame 0 ("then") and in o1 ("now"), their move
-(now - then, what the plan adds to the demo's path), and the tool's point read in every
-demo frame (the path itself). It needs a run with the `moved` displacement head.
+validation split and of the eval pool, prints the camera-depth error (cm; its mean signed,
++ = too deep) and the image error (px at the model's input size) of each part the plan is
+built from: the object's and the goal's points in demo frame 0 ("then") and in o1
+("now"), the object's move (now - then, what the plan adds to the demo's path), and the
+tool's point read in every demo frame (the path itself). It needs the `moved` head.
 
     python bench/depth_sources.py --run runs/s39-s0 [--pairs 240] [--weights auto]
 """
