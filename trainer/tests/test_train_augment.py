@@ -5,12 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from awda.train.augment import (
-    apparent_depth,
-    augment_clip,
-    crop_translate_flip,
-    fold_into_camera,
-)
+from awda.train.augment import augment_clip, crop_translate_flip, fold_into_camera
 from awda.train.config import AugmentConfig
 from awda.train.synthetic import CAMERA
 
@@ -79,20 +74,3 @@ def test_zoom_out_shrinks_as_often_as_it_magnifies() -> None:
     assert scales[False].min() >= 1.0  # the crop only magnifies
     assert (scales[True] < 1.0).mean() > 0.4 and (scales[True] > 1.0).mean() > 0.4
     assert abs(np.median(scales[True]) - 1.0) < 0.01
-
-
-def test_apparent_depth_divides_w_by_the_magnification_only() -> None:
-    """A point keeps its warped (u, v) and its depth shrinks by the crop's magnification."""
-    rng = np.random.default_rng(3)
-    cam = np.eye(4)
-    cam[2, 3] = 1.5  # w = z + 1.5
-    affine = crop_translate_flip(rng, AugmentConfig(), True, False)
-    s = np.sqrt(abs(np.linalg.det(affine[:2, :2])))
-    assert s > 1.0
-    folded = fold_into_camera(affine, cam)
-    scaled = apparent_depth(affine, folded)
-    p = np.array([0.1, -0.2, 0.3, 1.0])
-    a, b = folded @ p, scaled @ p
-    np.testing.assert_allclose(b[:2] / b[2], a[:2] / a[2])
-    np.testing.assert_allclose(b[2], a[2] / s)
-    assert b[3] == 1.0

@@ -51,15 +51,6 @@ def fold_into_camera(affine: np.ndarray, camera: np.ndarray) -> np.ndarray:
     return t @ camera
 
 
-def apparent_depth(affine: np.ndarray, camera: np.ndarray) -> np.ndarray:
-    """M'' = M' with w divided by A's magnification s = sqrt|det A| (u, v unchanged):
-    the depth at which a small object looks as large as it does in the warped image."""
-    s = math.sqrt(abs(np.linalg.det(affine[:2, :2])))
-    out = camera.copy()
-    out[:3] /= s  # u w, v w and w all over s: u and v stay, w becomes w / s
-    return out
-
-
 def warp(images: torch.Tensor, affine: np.ndarray, size: int) -> torch.Tensor:
     """Apply A to float images [N, 3, H, W] -> [N, 3, size, size] (zeros outside).
 

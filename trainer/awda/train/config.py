@@ -85,11 +85,6 @@ class AugmentConfig:
     # (black), so the image is as often shrunk as magnified (mean scale ~1): the scale
     # augmentation without the magnification's bias on the tool's depth.
     zoom_out: bool = False
-    # True: a crop that magnifies the view by s also divides the depth labels by s (M's
-    # first three rows over s), so the network learns the depth the image shows (a tool s
-    # times larger looks s times nearer) instead of a guess averaged over unseen crops; at
-    # inference s = 1 and nothing changes (docs/BENCHMARKS.md, "apparent depth").
-    apparent_depth: bool = False
     translate: tuple[float, float] = (12 / 224, 16 / 224)
     flip_h: float = 0.5
     flip_v: float = 0.5

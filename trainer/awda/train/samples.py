@@ -21,7 +21,6 @@ from awda.data.splits import ALL_HELDOUT_TASKS
 from awda.data.storage import CorruptTrajectoryError, Entry, Trajectory, TrajectoryStore
 from awda.families import registry
 from awda.train.augment import (
-    apparent_depth,
     augment_clip,
     colour_matrix,
     fold_into_camera,
@@ -236,8 +235,6 @@ def _sample(
             colour=colour,
         )
         camera = fold_into_camera(affine, camera)
-        if a.apparent_depth:
-            camera = apparent_depth(affine, camera)
     else:
         demo_frames = to_uint8(resize(to_float(demo.frames[idx]), m.image_size))
         obs = to_uint8(resize(to_float(target.frames[:1]), m.image_size))
