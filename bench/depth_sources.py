@@ -30,28 +30,24 @@ def _errors(
 
     known = batch["scene_known"] > 0
     cam = batch["camera"].double()
-    truth = project(
-        batch["scene_xyz"].double(), cam
-    ).float()  # object then, now; goal then, now
+    # object then, object now, goal then, goal now: [B, 4, 3] (u, v, w)
+    truth = project(batch["scene_xyz"].double(), cam).float()
     scene = out["scene"].float()
-    parts = {"object then": 0, "object now": 1, "goal now": 3}
-    for name, i in parts.items():
-        rows[f"{name} w"].append(100 * (scene[:, i, 2] - truth[:, i, 2])[known])
-        rows[f"{name} uv"].append(
-            half * (scene[:, i, :2] - truth[:, i, :2]).norm(dim=-1)[known]
-        )
-    move, true_move = scene[:, 1] - scene[:, 0], truth[:, 1] - truth[:, 0]
-    rows["object move w"].append(100 * (move[:, 2] - true_move[:, 2])[known])
-    rows["object move uv"].append(
-        half * (move[:, :2] - true_move[:, :2]).norm(dim=-1)[known]
-    )
-    rows["true object move w"].append(100 * true_move[:, 2][known])
+    parts = {
+        "object then": (scene[:, 0], truth[:, 0]),
+        "object now": (scene[:, 1], truth[:, 1]),
+        "goal now": (scene[:, 3], truth[:, 3]),
+        "object move": (scene[:, 1] - scene[:, 0], truth[:, 1] - truth[:, 0]),
+        "goal move": (scene[:, 3] - scene[:, 2], truth[:, 3] - truth[:, 2]),
+    }
+    for name, (got, want) in parts.items():
+        rows[f"{name} w"].append(100 * (got[:, 2] - want[:, 2])[known])
+        rows[f"{name} uv"].append(half * (got[:, :2] - want[:, :2]).norm(dim=-1)[known])
     tool = project(batch["demo_tcp"].double(), cam).float()  # [B, T, 3]
-    rows["demo tool w"].append(
-        100 * (out["points"][:, :-1, 2] - tool[..., 2]).flatten()
-    )
+    got = out["points"][:, :-1].float()
+    rows["demo tool w"].append(100 * (got[..., 2] - tool[..., 2]).flatten())
     rows["demo tool uv"].append(
-        half * (out["points"][:, :-1, :2] - tool[..., :2]).norm(dim=-1).flatten()
+        half * (got[..., :2] - tool[..., :2]).norm(dim=-1).flatten()
     )
 
 
@@ -64,6 +60,7 @@ def main() -> None:
     ap.add_argument("--run", required=True)
     ap.add_argument("--pairs", type=int, default=240)
     ap.add_argument("--weights", default="auto", help="auto, raw, ema or ema_slow")
+    ap.add_argument("--task", default=None, help="only this task's pairs")
     args = ap.parse_args()
     cfg, _, net, weights = load_run(args.run, None, args.weights)
     if net.moved is None:
@@ -75,6 +72,10 @@ def main() -> None:
     )
     for split in ("val", "eval"):
         pairs = FixedPairs(store, cfg, split, args.pairs, demo_store=demo_store)
+        if args.task:
+            pairs.pairs = [p for p in pairs.pairs if p[1].task == args.task]
+        if not len(pairs):
+            continue
         rows: Rows = defaultdict(list)
         for batch in torch.utils.data.DataLoader(pairs, batch_size=30):
             out = net.forward_all(
