@@ -46,6 +46,13 @@ def _errors(
     tool = project(batch["demo_tcp"].double(), cam).float()  # [B, T, 3]
     got = out["points"][:, :-1].float()
     rows["demo tool w"].append(100 * (got[..., 2] - tool[..., 2]).flatten())
+    # the same, shifted by o1's own tool-depth error (the robot knows where its tool is)
+    now = project(batch["start"].double().unsqueeze(1), cam).float()[:, 0]  # [B, 3]
+    shift = (out["points"][:, -1, 2].float() - now[:, 2]).unsqueeze(1)
+    rows["o1 tool w"].append(100 * shift.flatten())
+    rows["demo tool w, less o1's error"].append(
+        100 * (got[..., 2] - shift - tool[..., 2]).flatten()
+    )
     rows["demo tool uv"].append(
         half * (got[..., :2] - tool[..., :2]).norm(dim=-1).flatten()
     )
@@ -85,7 +92,7 @@ def main() -> None:
         print(f"{split} ({len(pairs)} pairs)")
         for name, parts in rows.items():
             v = torch.cat(parts)
-            unit = "cm" if name.endswith(" w") else "px"
+            unit = "px" if name.endswith(" uv") else "cm"
             print(
                 f"  {name:20s} {v.abs().median():6.2f} {unit}  mean {v.mean():+6.2f}"
                 f"  p90 {v.abs().quantile(0.9):6.2f}  (n={len(v)})"
