@@ -94,7 +94,7 @@ def main() -> None:
             v = torch.cat(parts)
             unit = "px" if name.endswith(" uv") else "cm"
             print(
-                f"  {name:20s} {v.abs().median():6.2f} {unit}  mean {v.mean():+6.2f}"
+                f"  {name:30s} {v.abs().median():6.2f} {unit}  mean {v.mean():+6.2f}"
                 f"  p90 {v.abs().quantile(0.9):6.2f}  (n={len(v)})"
             )
 
