@@ -6,8 +6,9 @@ materialised per call) and a matrix product; its lazy im2col, which gathers patc
 the product needs them, takes batch-1 convolutions only. Splitting each such convolution
 into one per frame (Split, N Convs sharing the weights, Concat) moves every one of them
 to the lazy path: one seed's model went from 30.5-31.2 to 23.3 ms per plan at one
-thread, the shipped pair from 64-65 to 50-51 ms (docs/BENCHMARKS.md, session 39). The arithmetic per output is the same, so the outputs
-agree with PyTorch as before (the export self-check runs on the rewritten graph).
+thread, the shipped pair from 64-65 to 50-51 ms (docs/BENCHMARKS.md, session 39). The
+arithmetic per output is the same, so the outputs agree with PyTorch as before (the
+export self-check runs on the rewritten graph).
 """
 
 from __future__ import annotations
