@@ -6,11 +6,12 @@ surgery, for closed-loop experiments (docs/BENCHMARKS.md, session 39):
   output's (u, v) divided by the factors: the net sees images at the training crop's
   mean magnification (1.078 x 1.057 for the default crop), at which it learnt depth;
 - `--depth-offset D`: D metres added to every waypoint's camera depth w;
-- `--per-frame-convs`: what `awda export` now does to every graph
-  (`awda.export.per_frame_conv`), for a file exported before it.
+- `--per-frame-convs`, `--copy-upsamples`: what `awda export` now does to every graph
+  (`awda.export.per_frame_conv`, `awda.export.copy_upsample`), for a file exported
+  before it.
 
 Writes the model and its manifest; a zoom or an offset suffixes the model id "-patched"
-(per-frame convolutions compute the same function and keep it).
+(per-frame convolutions and copied upsamplings compute the same function and keep it).
 
     python bench/patch_model.py models/metaworld-cpu.onnx out/models/M.onnx --zoom 1.078 1.057
 """
@@ -23,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import onnx
+from awda.export.copy_upsample import copy_upsamples
 from awda.export.per_frame_conv import split_batched_convs
 from awda.link.manifest import ONNX_METADATA_KEY
 from onnx import helper, numpy_helper
@@ -126,6 +128,7 @@ def main() -> None:
     ap.add_argument("--zoom", type=float, nargs=2, metavar=("SU", "SV"))
     ap.add_argument("--depth-offset", type=float, default=0.0, metavar="METRES")
     ap.add_argument("--per-frame-convs", action="store_true")
+    ap.add_argument("--copy-upsamples", action="store_true")
     args = ap.parse_args()
     model = onnx.load(args.model)
     if args.zoom:
@@ -134,6 +137,8 @@ def main() -> None:
         model = add_depth_offset(model, args.depth_offset)
     if args.per_frame_convs:
         print(f"{split_batched_convs(model)} convolutions split per frame")
+    if args.copy_upsamples:
+        print(f"{copy_upsamples(model)} nearest upsamplings written as copies")
     (meta,) = [p for p in model.metadata_props if p.key == ONNX_METADATA_KEY]
     manifest = json.loads(meta.value)
     if args.zoom or args.depth_offset:

@@ -1,4 +1,5 @@
-"""Record the eye-in-hand depth image at the moment an oracle grasp starts centring.
+"""Record the eye-in-hand depth image at the moment an oracle grasp starts centring (or a
+later one of the episode, `--frame N`).
 
 Runs oracle episodes in-process (one worker, the real `awda-run`), catches the first depth
 image the runtime asks for in each episode (the grasp's first hover step) and writes it
@@ -37,6 +38,7 @@ def record(
     runtime: str | None,
     out: Path,
     name: str,
+    frame: int = 0,
 ):
     from awda.eval import bridge
     from awda.eval.episodes import EpisodeSpec, resolve_tasks, variation_seed
@@ -50,9 +52,12 @@ def record(
     original = bridge.wire.depth
     runner_ref: list = []
 
+    seen = [0]
+
     def capture(view):
         obs = original(view)  # the wire's own u16 millimetres: the fixture's format
-        if "depth" not in captured:
+        seen[0] += 1
+        if "depth" not in captured and seen[0] > frame:
             scene = runner_ref[0].scene
             captured.update(
                 depth=bytes(obs.depth.data),
@@ -98,7 +103,8 @@ def record(
             f"# {task} variation {variation} (seed {seed}, episode {episode}), oracle episode: "
             f"success {row['success']}, steps {row['steps']}, failure {row['failure']}"
         ),
-        "# recorded by bench/record_depth.py at the grasp's first hover step; guess is the",
+        f"# recorded by bench/record_depth.py at depth image {frame} of the episode (0: the",
+        "# grasp's first hover step); guess is the",
         "# plan's grasp point (the middle of the segment into the grasp's waypoint)",
         f"width {w}",
         f"height {h}",
@@ -124,9 +130,17 @@ def main() -> None:
     ap.add_argument(
         "--name", default=None, help="fixture name (default: TASK-sSEEDeEPISODE)"
     )
+    ap.add_argument(
+        "--frame",
+        type=int,
+        default=0,
+        help="record the episode's N-th depth image (0: first)",
+    )
     a = ap.parse_args()
-    name = a.name or f"{a.task}-s{a.seed}e{a.episode}"
-    record(a.task, a.seed, a.episode, a.profile, a.runtime, Path(a.out), name)
+    name = a.name or f"{a.task}-s{a.seed}e{a.episode}" + (
+        f"f{a.frame}" if a.frame else ""
+    )
+    record(a.task, a.seed, a.episode, a.profile, a.runtime, Path(a.out), name, a.frame)
 
 
 if __name__ == "__main__":

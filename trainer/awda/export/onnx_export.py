@@ -18,6 +18,7 @@ import onnx
 import torch
 from torch import nn
 
+from awda.export.copy_upsample import copy_upsamples
 from awda.export.half import round_to_half, store_half
 from awda.export.manifest import manifest_json
 from awda.export.per_frame_conv import split_batched_convs
@@ -136,6 +137,7 @@ def export_onnx(
     model = onnx.load(str(path))
     halved = store_half(model) if half else 0
     per_frame = split_batched_convs(model)  # tract's faster convolution path
+    copied = copy_upsamples(model)  # and its memory copies in place of Resize
     text = manifest_json(manifest)
     del model.metadata_props[:]
     model.metadata_props.add(key=METADATA_KEY, value=text)
@@ -157,6 +159,7 @@ def export_onnx(
         "bytes": path.stat().st_size,
         "float16_tensors": halved,
         "per_frame_convs": per_frame,
+        "copied_upsamples": copied,
     }
 
 
