@@ -22,6 +22,7 @@ from awda.export.copy_upsample import copy_upsamples
 from awda.export.half import round_to_half, store_half
 from awda.export.manifest import manifest_json
 from awda.export.per_frame_conv import split_batched_convs
+from awda.export.prefix_attention import split_prefix_attention
 from awda.link.manifest import ONNX_METADATA_KEY as METADATA_KEY
 from awda.model.net import WaypointNet
 from awda.model.waypoints import SETS
@@ -138,6 +139,7 @@ def export_onnx(
     halved = store_half(model) if half else 0
     per_frame = split_batched_convs(model)  # tract's faster convolution path
     copied = copy_upsamples(model)  # and its memory copies in place of Resize
+    blocked = split_prefix_attention(model)  # and no work on masked-out scores
     text = manifest_json(manifest)
     del model.metadata_props[:]
     model.metadata_props.add(key=METADATA_KEY, value=text)
@@ -160,6 +162,7 @@ def export_onnx(
         "float16_tensors": halved,
         "per_frame_convs": per_frame,
         "copied_upsamples": copied,
+        "block_attentions": blocked,
     }
 
 
