@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import onnx
-import onnxruntime as ort
 import torch
+from onnx_graphs import export, run
 from torch import nn
 
 from awda.export.copy_upsample import copy_upsamples
@@ -28,34 +26,22 @@ class _Heads(nn.Module):
         return y, self.smooth(coarse)
 
 
-def _export(net: nn.Module, *x: torch.Tensor) -> onnx.ModelProto:
-    buf = io.BytesIO()
-    names = [f"x{i}" for i in range(len(x))]
-    torch.onnx.export(net, x, buf, input_names=names, opset_version=17, dynamo=False)
-    return onnx.load_from_string(buf.getvalue())
-
-
-def _run(model: onnx.ModelProto, *x: np.ndarray) -> list[np.ndarray]:
-    sess = ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
-    return sess.run(None, {f"x{i}": v for i, v in enumerate(x)})
-
-
 def test_nearest_upsamplings_become_copies_with_the_same_values() -> None:
     torch.manual_seed(0)
     fine, coarse = torch.rand(3, 2, 8, 12), torch.rand(3, 3, 4, 4)
-    model = _export(_Heads().eval(), fine, coarse)
-    want = _run(model, fine.numpy(), coarse.numpy())
+    model = export(_Heads().eval(), fine, coarse)
+    want = run(model, fine.numpy(), coarse.numpy())
     assert copy_upsamples(model) == 1  # the nearest one; bilinear is not a copy
     onnx.checker.check_model(model)
     ops = [n.op_type for n in model.graph.node]
     assert ops.count("Resize") == 1 and ops.count("Unsqueeze") >= 2
-    got = _run(model, fine.numpy(), coarse.numpy())
+    got = run(model, fine.numpy(), coarse.numpy())
     for g, w in zip(got, want, strict=True):
         assert np.array_equal(g, w)
 
 
 def test_a_fractional_factor_stays_a_resize() -> None:
-    model = _export(nn.Upsample(size=(6, 6), mode="nearest").eval(), torch.rand(1, 2, 4, 4))
+    model = export(nn.Upsample(size=(6, 6), mode="nearest").eval(), torch.rand(1, 2, 4, 4))
     before = model.SerializeToString()
     assert copy_upsamples(model) == 0
     assert model.SerializeToString() == before

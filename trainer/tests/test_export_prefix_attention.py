@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import onnx
-import onnxruntime as ort
 import torch
+from onnx_graphs import export, run
 from torch import nn
 
 from awda.export.prefix_attention import prefix_blocks, split_prefix_attention
@@ -27,28 +25,16 @@ class _Attention(nn.Module):
         return every, last
 
 
-def _export(net: nn.Module, *x: torch.Tensor) -> onnx.ModelProto:
-    buf = io.BytesIO()
-    names = [f"x{i}" for i in range(len(x))]
-    torch.onnx.export(net, x, buf, input_names=names, opset_version=17, dynamo=False)
-    return onnx.load_from_string(buf.getvalue())
-
-
-def _run(model: onnx.ModelProto, *x: np.ndarray) -> list[np.ndarray]:
-    sess = ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
-    return sess.run(None, {f"x{i}": v for i, v in enumerate(x)})
-
-
 def test_frame_causal_attention_splits_into_blocks_with_the_same_values() -> None:
     torch.manual_seed(0)
     q, k, v = (torch.randn(1, 2, 12, 8) for _ in range(3))
-    model = _export(_Attention(frame_causal_mask(3, 4)).eval(), q, k, v)
-    want = _run(model, q.numpy(), k.numpy(), v.numpy())
+    model = export(_Attention(frame_causal_mask(3, 4)).eval(), q, k, v)
+    want = run(model, q.numpy(), k.numpy(), v.numpy())
     assert split_prefix_attention(model) == 2
     onnx.checker.check_model(model)
     ops = [n.op_type for n in model.graph.node]
     assert ops.count("Softmax") == 3 + 1 and "Add" not in ops  # 3 blocks; the last: 1
-    got = _run(model, q.numpy(), k.numpy(), v.numpy())
+    got = run(model, q.numpy(), k.numpy(), v.numpy())
     for g, w in zip(got, want, strict=True):
         np.testing.assert_allclose(g, w, atol=1e-6)
 
@@ -64,7 +50,7 @@ def test_prefix_blocks_read_the_mask() -> None:
 def test_a_soft_mask_stays_as_it_is() -> None:
     torch.manual_seed(0)
     q, k, v = (torch.randn(1, 2, 12, 8) for _ in range(3))
-    model = _export(_Attention(torch.randn(12, 12)).eval(), q, k, v)
+    model = export(_Attention(torch.randn(12, 12)).eval(), q, k, v)
     before = model.SerializeToString()
     assert split_prefix_attention(model) == 0
     assert model.SerializeToString() == before
