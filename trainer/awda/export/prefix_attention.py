@@ -22,13 +22,17 @@ SCORES, MIX = b"bhqd,bhkd->bhqk", b"bhqk,bhkd->bhqd"
 BLOCKED = -100.0  # a mask entry at or below this: exp() of the score is 0 in float32
 
 
+def _to(cast: onnx.NodeProto) -> int:
+    return next((helper.get_attribute_value(a) for a in cast.attribute if a.name == "to"), 0)
+
+
 def _constants(g: onnx.GraphProto) -> dict[str, np.ndarray]:
     """Initializers, Constant outputs and float Casts of either, as arrays."""
     out = {t.name: numpy_helper.to_array(t) for t in g.initializer}
     for n in g.node:
         if n.op_type == "Constant" and n.attribute and n.attribute[0].name == "value":
             out[n.output[0]] = numpy_helper.to_array(n.attribute[0].t)
-        elif n.op_type == "Cast" and n.input[0] in out:
+        elif n.op_type == "Cast" and n.input[0] in out and _to(n) == onnx.TensorProto.FLOAT:
             out[n.output[0]] = out[n.input[0]].astype(np.float32)
     return out
 
