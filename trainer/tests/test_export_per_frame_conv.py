@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import onnx
-import onnxruntime as ort
 import torch
+from onnx_graphs import export, run
 from torch import nn
 
 from awda.export.per_frame_conv import split_batched_convs
@@ -27,31 +25,20 @@ class _Frames(nn.Module):
         return self.c(y.mean(0, keepdim=True))
 
 
-def _export(net: nn.Module, x: torch.Tensor) -> onnx.ModelProto:
-    buf = io.BytesIO()
-    torch.onnx.export(net, (x,), buf, input_names=["x"], opset_version=17, dynamo=False)
-    return onnx.load_from_string(buf.getvalue())
-
-
-def _run(model: onnx.ModelProto, x: np.ndarray) -> np.ndarray:
-    sess = ort.InferenceSession(model.SerializeToString(), providers=["CPUExecutionProvider"])
-    return sess.run(None, {"x": x})[0]
-
-
 def test_batched_convs_split_and_agree() -> None:
     torch.manual_seed(0)
     x = torch.rand(1, 9, 16, 16)
-    model = _export(_Frames().eval(), x)
-    want = _run(model, x.numpy())
+    model = export(_Frames().eval(), x)
+    (want,) = run(model, x.numpy())
     assert split_batched_convs(model) == 2  # a and b; c sees a batch of 1
     onnx.checker.check_model(model)
     ops = [n.op_type for n in model.graph.node]
     assert ops.count("Conv") == 3 + 3 + 1 and ops.count("Split") == 2
-    np.testing.assert_allclose(_run(model, x.numpy()), want, atol=1e-6)
+    np.testing.assert_allclose(run(model, x.numpy())[0], want, atol=1e-6)
 
 
 def test_nothing_to_split_leaves_the_graph() -> None:
-    model = _export(nn.Conv2d(3, 2, 3), torch.rand(1, 3, 8, 8))
+    model = export(nn.Conv2d(3, 2, 3), torch.rand(1, 3, 8, 8))
     before = model.SerializeToString()
     assert split_batched_convs(model) == 0
     assert model.SerializeToString() == before
