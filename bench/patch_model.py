@@ -6,12 +6,13 @@ surgery, for closed-loop experiments (docs/BENCHMARKS.md, session 39):
   output's (u, v) divided by the factors: the net sees images at the training crop's
   mean magnification (1.078 x 1.057 for the default crop), at which it learnt depth;
 - `--depth-offset D`: D metres added to every waypoint's camera depth w;
-- `--per-frame-convs`, `--copy-upsamples`, `--block-attention`: what `awda export` now
-  does to every graph (`awda.export.per_frame_conv`, `.copy_upsample`,
-  `.prefix_attention`), for a file exported before it.
+- `--per-frame-convs`, `--copy-upsamples`, `--block-attention`, `--regroup-first-convs`,
+  `--unfuse-inner-softmaxes`: what `awda export` now does to every graph
+  (`awda.export.per_frame_conv`, `.copy_upsample`, `.prefix_attention`, `.space_to_depth`,
+  `.inner_softmax`), for a file exported before it.
 
 Writes the model and its manifest; a zoom or an offset suffixes the model id "-patched"
-(the three rewrites compute the same function and keep it).
+(the rewrites compute the same function and keep it).
 
     python bench/patch_model.py models/metaworld-cpu.onnx out/models/M.onnx --zoom 1.078 1.057
 """
@@ -25,8 +26,10 @@ from pathlib import Path
 import numpy as np
 import onnx
 from awda.export.copy_upsample import copy_upsamples
+from awda.export.inner_softmax import unfuse_inner_softmaxes
 from awda.export.per_frame_conv import split_batched_convs
 from awda.export.prefix_attention import split_prefix_attention
+from awda.export.space_to_depth import regroup_first_convs
 from awda.link.manifest import ONNX_METADATA_KEY
 from onnx import helper, numpy_helper
 
@@ -131,6 +134,8 @@ def main() -> None:
     ap.add_argument("--per-frame-convs", action="store_true")
     ap.add_argument("--copy-upsamples", action="store_true")
     ap.add_argument("--block-attention", action="store_true")
+    ap.add_argument("--regroup-first-convs", action="store_true")
+    ap.add_argument("--unfuse-inner-softmaxes", action="store_true")
     args = ap.parse_args()
     model = onnx.load(args.model)
     if args.zoom:
@@ -143,6 +148,10 @@ def main() -> None:
         print(f"{copy_upsamples(model)} nearest upsamplings written as copies")
     if args.block_attention:
         print(f"{split_prefix_attention(model)} masked attentions split into blocks")
+    if args.regroup_first_convs:
+        print(f"{regroup_first_convs(model)} convolutions regrouped over 2x2 blocks")
+    if args.unfuse_inner_softmaxes:
+        print(f"{unfuse_inner_softmaxes(model)} inner-axis softmaxes written out")
     (meta,) = [p for p in model.metadata_props if p.key == ONNX_METADATA_KEY]
     manifest = json.loads(meta.value)
     if args.zoom or args.depth_offset:

@@ -28,6 +28,18 @@ impl Model {
         obs: &[u8],
         runs: usize,
     ) -> Result<Vec<OpTime>, InferError> {
+        self.profile_by(demo, obs, runs, |node| node.op().name().to_string())
+    }
+
+    /// As [`Model::profile`], with the nodes grouped by `key` (an operator's name, a
+    /// node's name, a layer's prefix) instead of by operator.
+    pub fn profile_by(
+        &mut self,
+        demo: &[u8],
+        obs: &[u8],
+        runs: usize,
+        key: impl Fn(&TypedNode) -> String,
+    ) -> Result<Vec<OpTime>, InferError> {
         let inputs = self.inputs(demo, obs)?;
         let mut totals: HashMap<String, (f64, usize)> = HashMap::new();
         for _ in 0..runs {
@@ -38,7 +50,7 @@ impl Model {
              -> TractResult<TVec<TValue>> {
                 let start = Instant::now();
                 let out = eval(ctx, st, node, input);
-                let e = totals.entry(node.op().name().to_string()).or_default();
+                let e = totals.entry(key(node)).or_default();
                 e.0 += start.elapsed().as_secs_f64() * 1e6;
                 e.1 += 1;
                 out

@@ -20,9 +20,11 @@ from torch import nn
 
 from awda.export.copy_upsample import copy_upsamples
 from awda.export.half import round_to_half, store_half
+from awda.export.inner_softmax import unfuse_inner_softmaxes
 from awda.export.manifest import manifest_json
 from awda.export.per_frame_conv import split_batched_convs
 from awda.export.prefix_attention import split_prefix_attention
+from awda.export.space_to_depth import regroup_first_convs
 from awda.link.manifest import ONNX_METADATA_KEY as METADATA_KEY
 from awda.model.net import WaypointNet
 from awda.model.waypoints import SETS
@@ -140,6 +142,8 @@ def export_onnx(
     per_frame = split_batched_convs(model)  # tract's faster convolution path
     copied = copy_upsamples(model)  # and its memory copies in place of Resize
     blocked = split_prefix_attention(model)  # and no work on masked-out scores
+    regrouped = regroup_first_convs(model)  # and a deeper product for the RGB convolution
+    unfused = unfuse_inner_softmaxes(model)  # and no strided softmax
     text = manifest_json(manifest)
     del model.metadata_props[:]
     model.metadata_props.add(key=METADATA_KEY, value=text)
@@ -163,6 +167,8 @@ def export_onnx(
         "per_frame_convs": per_frame,
         "copied_upsamples": copied,
         "block_attentions": blocked,
+        "regrouped_convs": regrouped,
+        "unfused_softmaxes": unfused,
     }
 
 

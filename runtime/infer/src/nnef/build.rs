@@ -44,6 +44,7 @@ pub const KNOWN: &[&str] = &[
     "add",
     "sub",
     "mul",
+    "div",
     "min",
     "max",
     "gt",
@@ -53,6 +54,7 @@ pub const KNOWN: &[&str] = &[
     "recip",
     "sqrt",
     "square",
+    "exp",
 ];
 
 /// Builds the model; `tensors` maps a variable's label to its data.
@@ -751,11 +753,12 @@ impl Builder<'_> {
 }
 
 fn binary(op: &str) -> Option<Box<dyn BinMiniOp>> {
-    use ops::math::{Add, Max, Min, Mul, Sub};
+    use ops::math::{Add, Div, Max, Min, Mul, Sub};
     Some(match op {
         "add" => Box::new(Add),
         "sub" => Box::new(Sub),
         "mul" => Box::new(Mul),
+        "div" => Box::new(Div),
         "min" => Box::new(Min),
         "max" => Box::new(Max),
         "gt" => Box::new(ops::logic::CompGT),
@@ -764,7 +767,7 @@ fn binary(op: &str) -> Option<Box<dyn BinMiniOp>> {
 }
 
 fn unary(op: &str) -> Option<ElementWiseOp> {
-    use ops::math::{neg, recip, sqrt, square, tanh};
+    use ops::math::{exp, neg, recip, sqrt, square, tanh};
     Some(match op {
         "sigmoid" => ops::nn::sigmoid(),
         "tanh" => tanh(),
@@ -772,6 +775,7 @@ fn unary(op: &str) -> Option<ElementWiseOp> {
         "recip" => recip(),
         "sqrt" => sqrt(),
         "square" => square(),
+        "exp" => exp(),
         _ => return None,
     })
 }

@@ -1,0 +1,150 @@
+"""A stride-2 3x3 convolution on a few channels becomes a 2x2 convolution over the image's
+2x2 blocks, for tract.
+
+The trunk's first convolution reads the RGB frame (3 channels, 96 x 96, stride 2), a
+product of depth 27 per output. tract's im2col path runs it at about a quarter of the
+speed it reaches on the later layers: 6.2 ms of a 40 ms plan of the shipped pair, against
+onnxruntime's 1.7 ms (docs/BENCHMARKS.md, session 42). Regrouping each 2x2 block of
+pixels into channels (space to depth: [N, C, H, W] -> [N, 4C, H/2, W/2], by Reshape and
+Transpose) turns the same convolution into a stride-1 2x2 one with 4C input channels,
+padded only at the top and left: output (i, j) reads blocks i-1 and i, j-1 and j. Each
+of the nine taps lands on one (block offset, position in block) pair, and the tenth to
+sixteenth pairs get zero weights, so the result is the same sum in another order: the
+values agree to float rounding (about 1e-7), not bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import onnx
+from onnx import helper, numpy_helper
+
+from awda.export.copy_upsample import _shapes
+
+# Channels up to this are regrouped: the product's depth is small there, and the 16/9
+# more multiply-adds cost less than tract's im2col saves.
+MAX_CHANNELS = 4
+# Tap d of a 3-tap stride-2 axis with padding 1 reads row 2i + d - 1: block i - 1 + a at
+# position p within it, for (a, p) below.
+_TAP = ((0, 1), (1, 0), (1, 1))
+
+
+def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]]) -> bool:
+    """A Conv with kernel 3, stride 2, padding 1, no dilation or groups, on an input of
+    at most MAX_CHANNELS channels and even size."""
+    if node.op_type != "Conv" or len(node.input) < 2:
+        return False
+    a = {x.name: helper.get_attribute_value(x) for x in node.attribute}
+    x = shapes.get(node.input[0])
+    return (
+        a.get("kernel_shape") == [3, 3]
+        and a.get("strides") == [2, 2]
+        and a.get("pads") == [1, 1, 1, 1]
+        and a.get("dilations", [1, 1]) == [1, 1]
+        and a.get("group", 1) == 1
+        and a.get("auto_pad", b"NOTSET") == b"NOTSET"
+        and x is not None
+        and len(x) == 4
+        and x[1] <= MAX_CHANNELS
+        and x[2] % 2 == 0
+        and x[3] % 2 == 0
+    )
+
+
+def block_weights(w: np.ndarray) -> np.ndarray:
+    """[O, C, 3, 3] stride-2 weights -> [O, 4C, 2, 2] over blocks; channel p * 2C + q * C + c
+    holds pixel (p, q) of each block's channel c (the order `_blocks` writes)."""
+    o, c = w.shape[:2]
+    out = np.zeros((o, 2, 2, c, 2, 2), w.dtype)  # [O, p, q, C, a, b]
+    for dy, (a, p) in enumerate(_TAP):
+        for dx, (b, q) in enumerate(_TAP):
+            out[:, p, q, :, a, b] = w[:, :, dy, dx]
+    return out.reshape(o, 4 * c, 2, 2)
+
+
+def _weight(g: onnx.GraphProto, name: str, made: dict[str, str]) -> tuple[str, list]:
+    """The regrouped weight's value name and the nodes that make it: the initializer
+    itself, or the one behind a Cast (half-precision weights)."""
+    if name in made:
+        return made[name], []
+    inits = {i.name: i for i in g.initializer}
+    cast = next((n for n in g.node if n.op_type == "Cast" and list(n.output) == [name]), None)
+    source = name if name in inits else (cast.input[0] if cast else None)
+    if source not in inits:
+        raise ValueError(f"weight {name} is neither an initializer nor a Cast of one")
+    blocked = f"{source}/blocks"
+    g.initializer.append(
+        numpy_helper.from_array(block_weights(numpy_helper.to_array(inits[source])), blocked)
+    )
+    nodes = []
+    if cast is not None:
+        out = f"{name}/blocks"
+        nodes.append(helper.make_node("Cast", [blocked], [out], to=_cast_to(cast)))
+        blocked = out
+    made[name] = blocked
+    return blocked, nodes
+
+
+def _cast_to(cast: onnx.NodeProto) -> int:
+    return next(helper.get_attribute_value(a) for a in cast.attribute if a.name == "to")
+
+
+def _blocks(g: onnx.GraphProto, x: str, shape: list[int], p: str) -> tuple[str, list]:
+    """[N, C, H, W] -> [N, 4C, H/2, W/2]: pixel (p, q) of each 2x2 block's channel c in
+    channel p * 2C + q * C + c."""
+    n, c, h, w = shape
+    constants = {
+        f"{p}/split": [n, c, h // 2, 2, w // 2, 2],
+        f"{p}/merged": [n, 4 * c, h // 2, w // 2],
+    }
+    for name, value in constants.items():
+        g.initializer.append(numpy_helper.from_array(np.array(value, np.int64), name))
+    return f"{p}/out", [
+        helper.make_node("Reshape", [x, f"{p}/split"], [f"{p}/x6"]),
+        helper.make_node("Transpose", [f"{p}/x6"], [f"{p}/t6"], perm=[0, 3, 5, 1, 2, 4]),
+        helper.make_node("Reshape", [f"{p}/t6", f"{p}/merged"], [f"{p}/out"]),
+    ]
+
+
+def regroup_first_convs(model: onnx.ModelProto) -> int:
+    """Rewrites, in place, every eligible Conv (see `_eligible`) over 2x2 blocks; returns
+    how many."""
+    shapes = _shapes(model)
+    g = model.graph
+    nodes, count, made = [], 0, {}
+    for node in list(g.node):
+        if not _eligible(node, shapes):
+            nodes.append(node)
+            continue
+        p = f"{node.output[0]}/space_to_depth"
+        x, reshape = _blocks(g, node.input[0], shapes[node.input[0]], p)
+        w, make_w = _weight(g, node.input[1], made)
+        conv = helper.make_node(
+            "Conv",
+            [x, w, *node.input[2:]],
+            list(node.output),
+            name=node.name,
+            kernel_shape=[2, 2],
+            strides=[1, 1],
+            pads=[1, 1, 0, 0],  # block row / column -1 at the top and left edge
+        )
+        nodes += [*reshape, *make_w, conv]
+        count += 1
+    del g.node[:]
+    g.node.extend(nodes)
+    _drop_unused_weights(g, list(made))
+    return count
+
+
+def _drop_unused_weights(g: onnx.GraphProto, names: list[str]) -> None:
+    """The original 3x3 weights no node reads any more: their Cast and initializer."""
+    read = {i for n in g.node for i in n.input} | {o.name for o in g.output}
+    casts = [n for n in g.node if n.op_type == "Cast" and n.output[0] in names]
+    for cast in casts:
+        if cast.output[0] not in read:
+            g.node.remove(cast)
+    read = {i for n in g.node for i in n.input} | {o.name for o in g.output}
+    sources = set(names) | {c.input[0] for c in casts}
+    kept = [i for i in g.initializer if i.name not in sources or i.name in read]
+    del g.initializer[:]
+    g.initializer.extend(kept)
