@@ -34,6 +34,30 @@ def test_the_rgb_convolution_is_regrouped_with_the_same_values() -> None:
     np.testing.assert_allclose(run(model, x.numpy())[0], want, atol=1e-6)
 
 
+def test_a_weight_held_in_a_constant_node_is_regrouped_and_the_node_dropped() -> None:
+    x = torch.rand(1, 3, 8, 8)
+    model = export(_trunk(), x)
+    want = run(model, x.numpy())[0]
+    g = model.graph
+    (w,) = [i for i in g.initializer if i.name == "0.weight"]
+    g.initializer.remove(w)
+    g.node.insert(0, onnx.helper.make_node("Constant", [], ["0.weight"], value=w))
+    assert regroup_first_convs(model) == 1
+    onnx.checker.check_model(model)
+    assert not [n for n in g.node if n.op_type == "Constant" and n.output[0] == "0.weight"]
+    np.testing.assert_allclose(run(model, x.numpy())[0], want, atol=1e-6)
+
+
+def test_a_computed_weight_is_left_alone() -> None:
+    x = torch.rand(1, 3, 8, 8)
+    model = export(_trunk(), x)
+    g = model.graph
+    conv = next(n for n in g.node if n.op_type == "Conv")
+    g.node.insert(0, onnx.helper.make_node("Identity", ["0.weight"], ["0.weight.id"]))
+    conv.input[1] = "0.weight.id"
+    assert regroup_first_convs(model) == 0
+
+
 def test_half_weights_and_per_frame_convolutions_share_one_regrouped_weight() -> None:
     x = torch.rand(3, 3, 8, 8)
     model = export(round_to_half(_trunk()), x)
@@ -42,7 +66,7 @@ def test_half_weights_and_per_frame_convolutions_share_one_regrouped_weight() ->
     assert split_batched_convs(model) == 2
     assert regroup_first_convs(model) == 3  # one per frame
     onnx.checker.check_model(model)
-    blocked = [i for i in model.graph.initializer if i.name.endswith("/blocks")]
+    blocked = [i for i in model.graph.initializer if "/blocks" in i.name]
     assert len(blocked) == 1 and blocked[0].data_type == onnx.TensorProto.FLOAT16
     names = {i.name for i in model.graph.initializer}
     assert "0.weight.f16" not in names and "2.weight.f16" in names  # the old 3x3 one is gone

@@ -29,9 +29,9 @@ MAX_CHANNELS = 4
 _TAP = ((0, 1), (1, 0), (1, 1))
 
 
-def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]]) -> bool:
+def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]], g: onnx.GraphProto) -> bool:
     """A Conv with kernel 3, stride 2, padding 1, no dilation or groups, on an input of
-    at most MAX_CHANNELS channels and even size."""
+    at most MAX_CHANNELS channels and even size, whose weight is stored (`_stored`)."""
     if node.op_type != "Conv" or len(node.input) < 2:
         return False
     a = {x.name: helper.get_attribute_value(x) for x in node.attribute}
@@ -48,6 +48,7 @@ def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]]) -> bool:
         and x[1] <= MAX_CHANNELS
         and x[2] % 2 == 0
         and x[3] % 2 == 0
+        and _stored(g, node.input[1]) is not None
     )
 
 
@@ -62,25 +63,37 @@ def block_weights(w: np.ndarray) -> np.ndarray:
     return out.reshape(o, 4 * c, 2, 2)
 
 
+def _stored(g: onnx.GraphProto, name: str) -> tuple[np.ndarray, onnx.NodeProto | None] | None:
+    """A weight's stored value and the Cast in front of it, if any: an initializer or a
+    Constant, directly or behind a Cast (half-precision weights); None for anything else
+    (a weight computed in the graph, which the rewrite leaves alone)."""
+    producers = {o: n for n in g.node for o in n.output}
+    cast, node = None, producers.get(name)
+    if node is not None and node.op_type == "Cast":
+        cast, name = node, node.input[0]
+        node = producers.get(name)
+    init = next((i for i in g.initializer if i.name == name), None)
+    if init is not None:
+        return numpy_helper.to_array(init), cast
+    if node is not None and node.op_type == "Constant" and node.attribute[0].name == "value":
+        return numpy_helper.to_array(node.attribute[0].t), cast
+    return None
+
+
 def _weight(g: onnx.GraphProto, name: str, made: dict[str, str]) -> tuple[str, list]:
-    """The regrouped weight's value name and the nodes that make it: the initializer
-    itself, or the one behind a Cast (half-precision weights)."""
+    """The regrouped weight's value name and the nodes that make it (a Cast where the
+    original had one); `made` holds the weights regrouped already."""
     if name in made:
         return made[name], []
-    inits = {i.name: i for i in g.initializer}
-    cast = next((n for n in g.node if n.op_type == "Cast" and list(n.output) == [name]), None)
-    source = name if name in inits else (cast.input[0] if cast else None)
-    if source not in inits:
-        raise ValueError(f"weight {name} is neither an initializer nor a Cast of one")
-    blocked = f"{source}/blocks"
-    g.initializer.append(
-        numpy_helper.from_array(block_weights(numpy_helper.to_array(inits[source])), blocked)
-    )
-    nodes = []
-    if cast is not None:
-        out = f"{name}/blocks"
-        nodes.append(helper.make_node("Cast", [blocked], [out], to=_cast_to(cast)))
-        blocked = out
+    stored = _stored(g, name)
+    assert stored is not None  # `_eligible` checked it
+    value, cast = stored
+    blocked, nodes = f"{name}/blocks", []
+    if cast is None:
+        g.initializer.append(numpy_helper.from_array(block_weights(value), blocked))
+    else:
+        g.initializer.append(numpy_helper.from_array(block_weights(value), f"{blocked}.stored"))
+        nodes.append(helper.make_node("Cast", [f"{blocked}.stored"], [blocked], to=_cast_to(cast)))
     made[name] = blocked
     return blocked, nodes
 
@@ -113,7 +126,7 @@ def regroup_first_convs(model: onnx.ModelProto) -> int:
     g = model.graph
     nodes, count, made = [], 0, {}
     for node in list(g.node):
-        if not _eligible(node, shapes):
+        if not _eligible(node, shapes, g):
             nodes.append(node)
             continue
         p = f"{node.output[0]}/space_to_depth"
@@ -137,14 +150,15 @@ def regroup_first_convs(model: onnx.ModelProto) -> int:
 
 
 def _drop_unused_weights(g: onnx.GraphProto, names: list[str]) -> None:
-    """The original 3x3 weights no node reads any more: their Cast and initializer."""
+    """The original 3x3 weights no node reads any more: the Casts and Constants that made
+    them, and their initializers."""
+    for _ in range(2):  # a Cast first, then the Constant behind it
+        read = {i for n in g.node for i in n.input} | {o.name for o in g.output}
+        for n in [n for n in g.node if n.op_type in ("Cast", "Constant")]:
+            if n.output[0] in names and n.output[0] not in read:
+                names += list(n.input)
+                g.node.remove(n)
     read = {i for n in g.node for i in n.input} | {o.name for o in g.output}
-    casts = [n for n in g.node if n.op_type == "Cast" and n.output[0] in names]
-    for cast in casts:
-        if cast.output[0] not in read:
-            g.node.remove(cast)
-    read = {i for n in g.node for i in n.input} | {o.name for o in g.output}
-    sources = set(names) | {c.input[0] for c in casts}
-    kept = [i for i in g.initializer if i.name not in sources or i.name in read]
+    kept = [i for i in g.initializer if i.name not in names or i.name in read]
     del g.initializer[:]
     g.initializer.extend(kept)
