@@ -14,18 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 import onnx
-from onnx import helper, numpy_helper, shape_inference
+from onnx import helper, numpy_helper
 
-
-def _shapes(model: onnx.ModelProto) -> dict[str, list[int]]:
-    """Every value's shape where static inference resolves all of its dimensions."""
-    inferred = shape_inference.infer_shapes(model, data_prop=True)
-    shapes = {}
-    for v in list(inferred.graph.value_info) + list(inferred.graph.input):
-        dims = v.type.tensor_type.shape.dim
-        if dims and all(d.HasField("dim_value") for d in dims):
-            shapes[v.name] = [d.dim_value for d in dims]
-    return shapes
+from awda.export.graph_edit import replace_nodes, static_shapes
 
 
 def _factors(node: onnx.NodeProto, shapes: dict[str, list[int]]) -> tuple[int, int] | None:
@@ -46,14 +37,13 @@ def _factors(node: onnx.NodeProto, shapes: dict[str, list[int]]) -> tuple[int, i
 
 def copy_upsamples(model: onnx.ModelProto) -> int:
     """Rewrites, in place, every whole-factor nearest Resize as copies; returns how many."""
-    shapes = _shapes(model)
+    shapes = static_shapes(model)
     g = model.graph
-    nodes, count = [], 0
-    for node in g.node:
+
+    def copies(node: onnx.NodeProto, count: int) -> list | None:
         f = _factors(node, shapes)
         if f is None:
-            nodes.append(node)
-            continue
+            return None
         (fh, fw), (h, w) = f, shapes[node.input[0]][2:]
         p = f"{node.name or 'resize'}/copies{count}"
         constants = {
@@ -64,7 +54,7 @@ def copy_upsamples(model: onnx.ModelProto) -> int:
         }
         for name, value in constants.items():
             g.initializer.append(numpy_helper.from_array(np.array(value, np.int64), name))
-        nodes += [
+        return [
             helper.make_node("Unsqueeze", [node.input[0], f"{p}/axis4"], [f"{p}/x5"]),
             helper.make_node("Concat", [f"{p}/x5"] * fw, [f"{p}/cols"], axis=4),
             helper.make_node("Reshape", [f"{p}/cols", f"{p}/wide"], [f"{p}/wide_out"]),
@@ -72,7 +62,5 @@ def copy_upsamples(model: onnx.ModelProto) -> int:
             helper.make_node("Concat", [f"{p}/x5t"] * fh, [f"{p}/rows"], axis=3),
             helper.make_node("Reshape", [f"{p}/rows", f"{p}/tall"], list(node.output)),
         ]
-        count += 1
-    del g.node[:]
-    g.node.extend(nodes)
-    return count
+
+    return replace_nodes(g, copies)

@@ -17,7 +17,7 @@ import numpy as np
 import onnx
 from onnx import helper, numpy_helper
 
-from awda.export.copy_upsample import _shapes
+from awda.export.graph_edit import replace_nodes, static_shapes
 
 
 def _inner_axis(node: onnx.NodeProto, shapes: dict[str, list[int]]) -> int | None:
@@ -33,28 +33,25 @@ def _inner_axis(node: onnx.NodeProto, shapes: dict[str, list[int]]) -> int | Non
 def unfuse_inner_softmaxes(model: onnx.ModelProto) -> int:
     """Rewrites, in place, every Softmax over an inner axis as its arithmetic; returns how
     many."""
-    shapes = _shapes(model)
+    shapes = static_shapes(model)
     opset = next(o.version for o in model.opset_import if o.domain in ("", "ai.onnx"))
     g = model.graph
-    nodes, count = [], 0
-    for node in g.node:
+
+    def parts(node: onnx.NodeProto, _: int) -> list | None:
         axis = _inner_axis(node, shapes)
         if axis is None:
-            nodes.append(node)
-            continue
+            return None
         x, p = node.input[0], f"{node.output[0]}/parts"
         g.initializer.append(numpy_helper.from_array(np.array([axis], np.int64), f"{p}/axis"))
-        nodes += [
+        return [
             _reduce_max(x, f"{p}/max", axis, f"{p}/axis", opset),
             helper.make_node("Sub", [x, f"{p}/max"], [f"{p}/shifted"]),
             helper.make_node("Exp", [f"{p}/shifted"], [f"{p}/exp"]),
             helper.make_node("ReduceSum", [f"{p}/exp", f"{p}/axis"], [f"{p}/sum"], keepdims=1),
             helper.make_node("Div", [f"{p}/exp", f"{p}/sum"], list(node.output)),
         ]
-        count += 1
-    del g.node[:]
-    g.node.extend(nodes)
-    return count
+
+    return replace_nodes(g, parts)
 
 
 def _reduce_max(x: str, out: str, axis: int, axis_name: str, opset: int) -> onnx.NodeProto:

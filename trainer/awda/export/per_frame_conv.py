@@ -17,6 +17,8 @@ import numpy as np
 import onnx
 from onnx import helper, numpy_helper, shape_inference
 
+from awda.export.graph_edit import replace_nodes
+
 
 def _batch_sizes(model: onnx.ModelProto) -> dict[str, int]:
     """Leading dimension of every value whose shape static inference can resolve."""
@@ -34,25 +36,24 @@ def split_batched_convs(model: onnx.ModelProto) -> int:
     returns how many were rewritten."""
     sizes = _batch_sizes(model)
     g = model.graph
-    nodes, count, ones = [], 0, {}
-    for node in g.node:
+    ones: dict[int, str] = {}
+
+    def split(node: onnx.NodeProto, count: int) -> list | None:
         n = sizes.get(node.input[0], 1) if node.op_type == "Conv" else 1
         if n <= 1:
-            nodes.append(node)
-            continue
+            return None
         if n not in ones:  # Split's sizes (opset 13+ takes them as an input)
             ones[n] = f"per_frame_split_{n}"
             g.initializer.append(numpy_helper.from_array(np.ones(n, np.int64), ones[n]))
         name = node.name or f"conv{count}"
         parts = [f"{name}/frame{i}" for i in range(n)]
         outs = [f"{name}/frame{i}_out" for i in range(n)]
-        nodes.append(helper.make_node("Split", [node.input[0], ones[n]], parts, axis=0))
+        nodes = [helper.make_node("Split", [node.input[0], ones[n]], parts, axis=0)]
         for i in range(n):
             conv = helper.make_node("Conv", [parts[i], *node.input[1:]], [outs[i]])
             conv.attribute.extend(node.attribute)
             nodes.append(conv)
         nodes.append(helper.make_node("Concat", outs, list(node.output), axis=0))
-        count += 1
-    del g.node[:]
-    g.node.extend(nodes)
-    return count
+        return nodes
+
+    return replace_nodes(g, split)

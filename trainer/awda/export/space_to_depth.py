@@ -19,7 +19,7 @@ import numpy as np
 import onnx
 from onnx import helper, numpy_helper
 
-from awda.export.copy_upsample import _shapes
+from awda.export.graph_edit import replace_nodes, static_shapes
 
 # Channels up to this are regrouped: the product's depth is small there, and the 16/9
 # more multiply-adds cost less than tract's im2col saves.
@@ -122,13 +122,13 @@ def _blocks(g: onnx.GraphProto, x: str, shape: list[int], p: str) -> tuple[str, 
 def regroup_first_convs(model: onnx.ModelProto) -> int:
     """Rewrites, in place, every eligible Conv (see `_eligible`) over 2x2 blocks; returns
     how many."""
-    shapes = _shapes(model)
+    shapes = static_shapes(model)
     g = model.graph
-    nodes, count, made = [], 0, {}
-    for node in list(g.node):
+    made: dict[str, str] = {}
+
+    def regroup(node: onnx.NodeProto, _: int) -> list | None:
         if not _eligible(node, shapes, g):
-            nodes.append(node)
-            continue
+            return None
         p = f"{node.output[0]}/space_to_depth"
         x, reshape = _blocks(g, node.input[0], shapes[node.input[0]], p)
         w, make_w = _weight(g, node.input[1], made)
@@ -141,10 +141,9 @@ def regroup_first_convs(model: onnx.ModelProto) -> int:
             strides=[1, 1],
             pads=[1, 1, 0, 0],  # block row / column -1 at the top and left edge
         )
-        nodes += [*reshape, *make_w, conv]
-        count += 1
-    del g.node[:]
-    g.node.extend(nodes)
+        return [*reshape, *make_w, conv]
+
+    count = replace_nodes(g, regroup)
     _drop_unused_weights(g, list(made))
     return count
 
