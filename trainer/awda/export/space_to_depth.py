@@ -75,8 +75,9 @@ def _stored(g: onnx.GraphProto, name: str) -> tuple[np.ndarray, onnx.NodeProto |
     init = next((i for i in g.initializer if i.name == name), None)
     if init is not None:
         return numpy_helper.to_array(init), cast
-    if node is not None and node.op_type == "Constant" and node.attribute[0].name == "value":
-        return numpy_helper.to_array(node.attribute[0].t), cast
+    value = next((a for a in node.attribute if a.name == "value"), None) if node else None
+    if node is not None and node.op_type == "Constant" and value is not None:
+        return numpy_helper.to_array(value.t), cast
     return None
 
 
