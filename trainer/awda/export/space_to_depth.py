@@ -29,7 +29,7 @@ MAX_CHANNELS = 4
 _TAP = ((0, 1), (1, 0), (1, 1))
 
 
-def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]], g: onnx.GraphProto) -> bool:
+def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]], graph: _Graph) -> bool:
     """A Conv with kernel 3, stride 2, padding 1, no dilation or groups, on an input of
     at most MAX_CHANNELS channels and even size, whose weight is stored (`_stored`)."""
     if node.op_type != "Conv" or len(node.input) < 2:
@@ -48,7 +48,7 @@ def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]], g: onnx.GraphP
         and x[1] <= MAX_CHANNELS
         and x[2] % 2 == 0
         and x[3] % 2 == 0
-        and _stored(g, node.input[1]) is not None
+        and _stored(graph, node.input[1]) is not None
     )
 
 
@@ -63,30 +63,37 @@ def block_weights(w: np.ndarray) -> np.ndarray:
     return out.reshape(o, 4 * c, 2, 2)
 
 
-def _stored(g: onnx.GraphProto, name: str) -> tuple[np.ndarray, onnx.NodeProto | None] | None:
+class _Graph:
+    """The graph's producers and initializers by value name, looked up once per rewrite."""
+
+    def __init__(self, g: onnx.GraphProto) -> None:
+        self.g = g
+        self.producers = {o: n for n in g.node for o in n.output}
+        self.inits = {i.name: i for i in g.initializer}
+
+
+def _stored(graph: _Graph, name: str) -> tuple[np.ndarray, onnx.NodeProto | None] | None:
     """A weight's stored value and the Cast in front of it, if any: an initializer or a
     Constant, directly or behind a Cast (half-precision weights); None for anything else
     (a weight computed in the graph, which the rewrite leaves alone)."""
-    producers = {o: n for n in g.node for o in n.output}
-    cast, node = None, producers.get(name)
+    cast, node = None, graph.producers.get(name)
     if node is not None and node.op_type == "Cast":
         cast, name = node, node.input[0]
-        node = producers.get(name)
-    init = next((i for i in g.initializer if i.name == name), None)
-    if init is not None:
-        return numpy_helper.to_array(init), cast
+        node = graph.producers.get(name)
+    if name in graph.inits:
+        return numpy_helper.to_array(graph.inits[name]), cast
     value = next((a for a in node.attribute if a.name == "value"), None) if node else None
     if node is not None and node.op_type == "Constant" and value is not None:
         return numpy_helper.to_array(value.t), cast
     return None
 
 
-def _weight(g: onnx.GraphProto, name: str, made: dict[str, str]) -> tuple[str, list]:
+def _weight(graph: _Graph, name: str, made: dict[str, str]) -> tuple[str, list]:
     """The regrouped weight's value name and the nodes that make it (a Cast where the
     original had one); `made` holds the weights regrouped already."""
     if name in made:
         return made[name], []
-    stored = _stored(g, name)
+    g, stored = graph.g, _stored(graph, name)
     assert stored is not None  # `_eligible` checked it
     value, cast = stored
     blocked, nodes = f"{name}/blocks", []
@@ -125,14 +132,14 @@ def regroup_first_convs(model: onnx.ModelProto) -> int:
     how many."""
     shapes = static_shapes(model)
     g = model.graph
-    made: dict[str, str] = {}
+    graph, made = _Graph(g), {}
 
     def regroup(node: onnx.NodeProto, _: int) -> list | None:
-        if not _eligible(node, shapes, g):
+        if not _eligible(node, shapes, graph):
             return None
         p = f"{node.output[0]}/space_to_depth"
         x, reshape = _blocks(g, node.input[0], shapes[node.input[0]], p)
-        w, make_w = _weight(g, node.input[1], made)
+        w, make_w = _weight(graph, node.input[1], made)
         conv = helper.make_node(
             "Conv",
             [x, w, *node.input[2:]],
