@@ -93,3 +93,19 @@ def test_eye_in_hand_depth_does_not_see_sites() -> None:
         near = np.linalg.norm(pts[:, :2] - goal[:2], axis=1) < 0.03
         assert near.sum() > 10  # the table around the goal is in view
         assert pts[near, 2].max() < 0.01, "a site shows in the depth image"
+
+
+def test_the_first_image_shows_this_variation_not_the_last() -> None:
+    """window-open places its window in reset_model by a body position, which reaches the
+    rendered pose only at a forward pass; o1 must show the new variation, as the training
+    frames (rendered from restored states) do."""
+    import mujoco
+
+    from awda.families.metaworld.scene import Scene
+
+    with Scene("window-open-v3", image_size=64, depth_size=0) as s:
+        s.reset(500000000)
+        s.reset(500000001)
+        first = s.rgb()
+        mujoco.mj_forward(s.model, s.data)
+        np.testing.assert_array_equal(first, s.rgb())

@@ -74,8 +74,18 @@ class Scene:
         self.camera_matrix = matrix_of(self.model, self.data, self.cam_id, image_size)
 
     def reset(self, seed: int) -> np.ndarray:
-        """Start variation `seed`; returns the first observation."""
-        return reset_variation(self.env, seed)
+        """Start variation `seed`; returns the first observation.
+
+        Many tasks place their objects in `reset_model` by writing body positions, which
+        reach the bodies' world poses (what is rendered) only at the next forward pass:
+        without one, an image taken now shows the previous variation's window, drawer or
+        goal marker (window-open, drawer-open, pick-place-wall's goal, ...), while the
+        training frames, rendered from restored states, show this one. The observation
+        returned is reset's own, as the experts and the recorded data always had it.
+        """
+        obs = reset_variation(self.env, seed)
+        mujoco.mj_forward(self.model, self.data)
+        return obs
 
     @property
     def action_scale(self) -> float:
