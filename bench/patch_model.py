@@ -29,7 +29,7 @@ from awda.export.copy_upsample import copy_upsamples
 from awda.export.inner_softmax import unfuse_inner_softmaxes
 from awda.export.per_frame_conv import split_batched_convs
 from awda.export.prefix_attention import split_prefix_attention
-from awda.export.space_to_depth import regroup_first_convs
+from awda.export.space_to_depth import MAX_CHANNELS, regroup_first_convs
 from awda.link.manifest import ONNX_METADATA_KEY
 from onnx import helper, numpy_helper
 
@@ -135,6 +135,9 @@ def main() -> None:
     ap.add_argument("--copy-upsamples", action="store_true")
     ap.add_argument("--block-attention", action="store_true")
     ap.add_argument("--regroup-first-convs", action="store_true")
+    ap.add_argument(
+        "--regroup-max-channels", type=int, default=MAX_CHANNELS, metavar="C"
+    )
     ap.add_argument("--unfuse-inner-softmaxes", action="store_true")
     args = ap.parse_args()
     model = onnx.load(args.model)
@@ -149,7 +152,8 @@ def main() -> None:
     if args.block_attention:
         print(f"{split_prefix_attention(model)} masked attentions split into blocks")
     if args.regroup_first_convs:
-        print(f"{regroup_first_convs(model)} convolutions regrouped over 2x2 blocks")
+        n = regroup_first_convs(model, args.regroup_max_channels)
+        print(f"{n} convolutions regrouped over 2x2 blocks")
     if args.unfuse_inner_softmaxes:
         print(f"{unfuse_inner_softmaxes(model)} inner-axis softmaxes written out")
     (meta,) = [p for p in model.metadata_props if p.key == ONNX_METADATA_KEY]

@@ -1,12 +1,13 @@
-//! Where tract's time goes, node by node (one thread), for graph work on an exported model:
+//! Where tract's time goes, node by node, for graph work on an exported model:
 //!
 //! ```text
-//! cargo run --release -p awda-infer --example node_times -- MODEL.onnx [RUNS] [TOP] [--shapes]
+//! cargo run --release -p awda-infer --example node_times -- MODEL.onnx [RUNS] [TOP] [--shapes] [--threads=N]
 //! ```
 //!
 //! Nodes are grouped by operator and name, with frame, member and attention-block numbers
 //! folded to `#` (layer numbers stay), and printed by total time; `--shapes` adds each
-//! group's operator details and output shape. `awda-run bench` gives the operator totals.
+//! group's operator details and output shape; `--threads=N` runs tract on N threads (default
+//! 1). `awda-run bench` gives the operator totals.
 
 use awda_infer::{LoadOptions, Model};
 use std::path::Path;
@@ -35,9 +36,14 @@ fn fold(name: &str) -> String {
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let shapes = args.iter().any(|a| a == "--shapes");
+    let threads: usize = args
+        .iter()
+        .find_map(|a| a.strip_prefix("--threads="))
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(1);
     let plain: Vec<&String> = args.iter().filter(|a| !a.starts_with("--")).collect();
     let Some(path) = plain.first() else {
-        eprintln!("usage: node_times MODEL.onnx [RUNS] [TOP] [--shapes]");
+        eprintln!("usage: node_times MODEL.onnx [RUNS] [TOP] [--shapes] [--threads=N]");
         return ExitCode::FAILURE;
     };
     let runs: usize = plain
@@ -46,7 +52,7 @@ fn main() -> ExitCode {
         .unwrap_or(10)
         .max(1);
     let top: usize = plain.get(2).and_then(|r| r.parse().ok()).unwrap_or(60);
-    match report(Path::new(path.as_str()), runs, top, shapes) {
+    match report(Path::new(path.as_str()), runs, top, shapes, threads) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("node_times: {e}");
@@ -55,8 +61,14 @@ fn main() -> ExitCode {
     }
 }
 
-fn report(path: &Path, runs: usize, top: usize, shapes: bool) -> Result<(), String> {
-    let mut m = Model::load(path, LoadOptions { threads: 1 }).map_err(|e| e.to_string())?;
+fn report(
+    path: &Path,
+    runs: usize,
+    top: usize,
+    shapes: bool,
+    threads: usize,
+) -> Result<(), String> {
+    let mut m = Model::load(path, LoadOptions { threads }).map_err(|e| e.to_string())?;
     let (dn, on) = m.input_sizes();
     let demo: Vec<u8> = (0..dn).map(|i| (i * 7919 % 251) as u8).collect();
     let obs: Vec<u8> = (0..on).map(|i| (i * 104_729 % 241) as u8).collect();

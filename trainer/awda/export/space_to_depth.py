@@ -29,9 +29,11 @@ MAX_CHANNELS = 4
 _TAP = ((0, 1), (1, 0), (1, 1))
 
 
-def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]], graph: _Graph) -> bool:
+def _eligible(
+    node: onnx.NodeProto, shapes: dict[str, list[int]], graph: _Graph, max_channels: int
+) -> bool:
     """A Conv with kernel 3, stride 2, padding 1, no dilation or groups, on an input of
-    at most MAX_CHANNELS channels and even size, whose weight is stored (`_stored`)."""
+    at most `max_channels` channels and even size, whose weight is stored (`_stored`)."""
     if node.op_type != "Conv" or len(node.input) < 2:
         return False
     a = {x.name: helper.get_attribute_value(x) for x in node.attribute}
@@ -45,7 +47,7 @@ def _eligible(node: onnx.NodeProto, shapes: dict[str, list[int]], graph: _Graph)
         and a.get("auto_pad", b"NOTSET") == b"NOTSET"
         and x is not None
         and len(x) == 4
-        and x[1] <= MAX_CHANNELS
+        and x[1] <= max_channels
         and x[2] % 2 == 0
         and x[3] % 2 == 0
         and _stored(graph, node.input[1]) is not None
@@ -127,7 +129,7 @@ def _blocks(g: onnx.GraphProto, x: str, shape: list[int], p: str) -> tuple[str, 
     ]
 
 
-def regroup_first_convs(model: onnx.ModelProto) -> int:
+def regroup_first_convs(model: onnx.ModelProto, max_channels: int = MAX_CHANNELS) -> int:
     """Rewrites, in place, every eligible Conv (see `_eligible`) over 2x2 blocks; returns
     how many."""
     shapes = static_shapes(model)
@@ -135,7 +137,7 @@ def regroup_first_convs(model: onnx.ModelProto) -> int:
     graph, made = _Graph(g), {}
 
     def regroup(node: onnx.NodeProto, _: int) -> list | None:
-        if not _eligible(node, shapes, graph):
+        if not _eligible(node, shapes, graph, max_channels):
             return None
         p = f"{node.output[0]}/space_to_depth"
         x, reshape = _blocks(g, node.input[0], shapes[node.input[0]], p)
