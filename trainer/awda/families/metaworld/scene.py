@@ -38,12 +38,21 @@ def reset_variation(env: SawyerXYZEnv, seed: int) -> np.ndarray:
 
     Only the env's own RNG picks variations (reset(seed=) is ignored in Meta-World), so we
     reseed it and let the next reset draw a fresh, seeded random vector.
+
+    Many tasks place their objects in `reset_model` by writing body positions, which
+    reach the bodies' world poses (what is rendered) only at the next forward pass:
+    without one, an image taken now shows the previous variation's window, drawer or goal
+    marker (window-open, drawer-open, pick-place-wall's goal, ...), while the training
+    frames, rendered from restored states, show this one. So the kinematics are settled
+    here; the observation returned is still reset's own (stale for those tasks), as the
+    experts and the recorded data always had it.
     """
     u = env.unwrapped
     u.seed(seed)
     u._freeze_rand_vec = False
     u.seeded_rand_vec = True
     obs, _ = env.reset()
+    mujoco.mj_forward(u.model, u.data)
     return obs
 
 
@@ -74,18 +83,8 @@ class Scene:
         self.camera_matrix = matrix_of(self.model, self.data, self.cam_id, image_size)
 
     def reset(self, seed: int) -> np.ndarray:
-        """Start variation `seed`; returns the first observation.
-
-        Many tasks place their objects in `reset_model` by writing body positions, which
-        reach the bodies' world poses (what is rendered) only at the next forward pass:
-        without one, an image taken now shows the previous variation's window, drawer or
-        goal marker (window-open, drawer-open, pick-place-wall's goal, ...), while the
-        training frames, rendered from restored states, show this one. The observation
-        returned is reset's own, as the experts and the recorded data always had it.
-        """
-        obs = reset_variation(self.env, seed)
-        mujoco.mj_forward(self.model, self.data)
-        return obs
+        """Start variation `seed` (see `reset_variation`); returns the first observation."""
+        return reset_variation(self.env, seed)
 
     @property
     def action_scale(self) -> float:
