@@ -9,7 +9,8 @@ surgery, for closed-loop experiments (docs/BENCHMARKS.md, session 39):
 - `--per-frame-convs`, `--copy-upsamples`, `--block-attention`, `--regroup-first-convs`,
   `--unfuse-inner-softmaxes`: what `awda export` now does to every graph
   (`awda.export.per_frame_conv`, `.copy_upsample`, `.prefix_attention`, `.space_to_depth`,
-  `.inner_softmax`), for a file exported before it.
+  `.inner_softmax`), for a file exported before it; `--regroup-max-channels C` takes the
+  block rewrite to inputs of up to C channels (session 43: slower past 3).
 
 Writes the model and its manifest; a zoom or an offset suffixes the model id "-patched"
 (the rewrites compute the same function and keep it).
