@@ -79,6 +79,19 @@ fn tract_reproduces_the_stored_waypoints() {
 }
 
 #[test]
+fn two_threads_give_the_bits_of_one() {
+    for (dir, model) in goldens() {
+        let read = |name: &str| std::fs::read(dir.join(name)).unwrap();
+        let (demo, obs) = (read("demo.u8"), read("obs.u8"));
+        let run = |threads| {
+            let mut m = Model::load(&model, LoadOptions { threads }).unwrap();
+            m.run(&demo, &obs).unwrap()
+        };
+        assert_eq!(run(2), run(1), "{}", dir.display());
+    }
+}
+
+#[test]
 fn recorded_sessions_replay_bit_for_bit() {
     for (dir, model) in goldens() {
         for (file, with_model) in [("episode.awdarec", true), ("oracle.awdarec", false)] {

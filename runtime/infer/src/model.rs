@@ -36,6 +36,9 @@ pub struct Model {
     state: TypedSimpleState,
     /// Position of `demo` and `obs` among the graph's inputs.
     slots: [usize; 2],
+    /// tract's thread pool when it has more than one thread (see [`Model::with_state`]).
+    #[cfg(feature = "threads")]
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
 }
 
 impl Model {
@@ -48,6 +51,9 @@ impl Model {
                 std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
             ));
         }
+        #[cfg(feature = "threads")]
+        let pool = set_threads(opts.threads)?;
+        #[cfg(not(feature = "threads"))]
         set_threads(opts.threads)?;
         let name = path.to_string_lossy();
         let (manifest, typed, slots) =
@@ -67,6 +73,8 @@ impl Model {
             manifest,
             state,
             slots,
+            #[cfg(feature = "threads")]
+            pool,
         })
     }
 
@@ -108,20 +116,31 @@ impl Model {
         Ok(inputs)
     }
 
-    /// The tract state (for profiling).
-    pub(crate) fn state_mut(&mut self) -> &mut TypedSimpleState {
-        &mut self.state
+    /// Runs `f` on the tract state: inside tract's thread pool when it has one, so that
+    /// the calling thread is one of the pool's workers. Called from outside, the pool's
+    /// threads run beside the caller, which evaluates every operator between two
+    /// products: on two cores three threads share them, and tract ran slower at two
+    /// threads than at one (docs/BENCHMARKS.md, session 44).
+    pub(crate) fn with_state<R: Send>(
+        &mut self,
+        f: impl FnOnce(&mut TypedSimpleState) -> R + Send,
+    ) -> R {
+        let state = &mut self.state;
+        #[cfg(feature = "threads")]
+        if let Some(pool) = &self.pool {
+            return pool.install(move || f(state));
+        }
+        f(state)
     }
 
     /// Runs the graph on `demo` (T frames, H x W x 3 each, concatenated) and `obs`;
     /// returns the raw `waypoints` output, row-major `[n, 3 + k]`.
     pub fn run(&mut self, demo: &[u8], obs: &[u8]) -> Result<Vec<f32>, InferError> {
         let inputs = self.inputs(demo, obs)?;
-        let m = &self.manifest;
         let out = self
-            .state
-            .run(inputs)
+            .with_state(move |state| state.run(inputs))
             .map_err(|e| InferError::Tract(format!("{e:#}")))?;
+        let m = &self.manifest;
         let view = out[0]
             .to_plain_array_view::<f32>()
             .map_err(|e| InferError::Tract(format!("{e:#}")))?;
@@ -175,15 +194,23 @@ impl std::fmt::Display for PredictError {
 
 impl std::error::Error for PredictError {}
 
+/// tract's executor for `threads`, and its pool when there is more than one thread.
 #[cfg(feature = "threads")]
-fn set_threads(threads: usize) -> Result<(), InferError> {
+fn set_threads(threads: usize) -> Result<Option<std::sync::Arc<rayon::ThreadPool>>, InferError> {
+    use std::sync::Arc;
     use tract_linalg::multithread::{set_default_executor, Executor};
-    set_default_executor(if threads > 1 {
-        Executor::multithread(threads)
-    } else {
-        Executor::SingleThread
-    });
-    Ok(())
+    if threads <= 1 {
+        set_default_executor(Executor::SingleThread);
+        return Ok(None);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("tract-{i}"))
+        .build()
+        .map(Arc::new)
+        .map_err(|e| InferError::Tract(format!("a {threads}-thread pool: {e}")))?;
+    set_default_executor(Executor::MultiThread(pool.clone()));
+    Ok(Some(pool))
 }
 
 /// Without rayon tract runs on the calling thread only: more is refused, not ignored.
@@ -353,4 +380,23 @@ pub fn convert_to_nnef(onnx: &Path, out: &Path) -> Result<(), InferError> {
         .map_err(|e| InferError::BadManifest(e.to_string()))?;
     std::fs::write(PathBuf::from(&beside), text + "\n")
         .map_err(|e| InferError::Io(beside.into(), e))
+}
+
+#[cfg(all(test, feature = "threads", feature = "onnx"))]
+mod tests {
+    use super::*;
+
+    fn tiny() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/models/tiny-random.onnx")
+    }
+
+    #[test]
+    fn a_run_on_several_threads_is_one_of_the_pools_workers() {
+        let worker = |threads| {
+            let mut m = Model::load(&tiny(), LoadOptions { threads }).unwrap();
+            m.with_state(|_| rayon::current_thread_index())
+        };
+        assert_eq!(worker(1), None, "one thread: the caller's own");
+        assert!(worker(2).is_some(), "two threads: inside tract's pool");
+    }
 }

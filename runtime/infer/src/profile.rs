@@ -38,7 +38,7 @@ impl Model {
         demo: &[u8],
         obs: &[u8],
         runs: usize,
-        key: impl Fn(&TypedNode) -> String,
+        key: impl Fn(&TypedNode) -> String + Sync,
     ) -> Result<Vec<OpTime>, InferError> {
         let inputs = self.inputs(demo, obs)?;
         let mut totals: HashMap<String, (f64, usize)> = HashMap::new();
@@ -55,8 +55,8 @@ impl Model {
                 e.1 += 1;
                 out
             };
-            self.state_mut()
-                .run_plan_with_eval(inputs.clone(), &mut timed)
+            let inputs = inputs.clone();
+            self.with_state(move |state| state.run_plan_with_eval(inputs, &mut timed))
                 .map_err(|e| InferError::Tract(format!("{e:#}")))?;
         }
         let mut ops: Vec<OpTime> = totals
