@@ -116,8 +116,9 @@ impl Model {
         Ok(inputs)
     }
 
-    /// Runs `f` on the tract state: inside tract's thread pool when it has one, so that
-    /// the calling thread is one of the pool's workers. Called from outside, the pool's
+    /// Runs `f` on the tract state: inside this model's thread pool when it has one, as
+    /// tract's executor for that run only, so that the calling thread is one of the
+    /// pool's workers and models loaded with other thread counts do not interfere. Called from outside, the pool's
     /// threads run beside the caller, which evaluates every operator between two
     /// products: on two cores three threads share them, and tract ran slower at two
     /// threads than at one (docs/BENCHMARKS.md, session 44).
@@ -128,7 +129,9 @@ impl Model {
         let state = &mut self.state;
         #[cfg(feature = "threads")]
         if let Some(pool) = &self.pool {
-            return pool.install(move || f(state));
+            use tract_linalg::multithread::{multithread_tract_scope, Executor};
+            let executor = Executor::MultiThread(pool.clone());
+            return pool.install(move || multithread_tract_scope(executor, || f(state)));
         }
         f(state)
     }
@@ -194,23 +197,19 @@ impl std::fmt::Display for PredictError {
 
 impl std::error::Error for PredictError {}
 
-/// tract's executor for `threads`, and its pool when there is more than one thread.
+/// The pool of a model's runs when it has more than one thread (tract's default executor,
+/// used outside [`Model::with_state`], stays single-threaded).
 #[cfg(feature = "threads")]
 fn set_threads(threads: usize) -> Result<Option<std::sync::Arc<rayon::ThreadPool>>, InferError> {
-    use std::sync::Arc;
-    use tract_linalg::multithread::{set_default_executor, Executor};
     if threads <= 1 {
-        set_default_executor(Executor::SingleThread);
         return Ok(None);
     }
-    let pool = rayon::ThreadPoolBuilder::new()
+    rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("tract-{i}"))
         .build()
-        .map(Arc::new)
-        .map_err(|e| InferError::Tract(format!("a {threads}-thread pool: {e}")))?;
-    set_default_executor(Executor::MultiThread(pool.clone()));
-    Ok(Some(pool))
+        .map(|pool| Some(std::sync::Arc::new(pool)))
+        .map_err(|e| InferError::Tract(format!("a {threads}-thread pool: {e}")))
 }
 
 /// Without rayon tract runs on the calling thread only: more is refused, not ignored.
@@ -392,11 +391,19 @@ mod tests {
 
     #[test]
     fn a_run_on_several_threads_is_one_of_the_pools_workers() {
-        let worker = |threads| {
+        use tract_linalg::multithread::current_executor_threads;
+        let inside = |threads| {
             let mut m = Model::load(&tiny(), LoadOptions { threads }).unwrap();
-            m.with_state(|_| rayon::current_thread_index())
+            m.with_state(|_| (rayon::current_thread_index(), current_executor_threads()))
         };
-        assert_eq!(worker(1), None, "one thread: the caller's own");
-        assert!(worker(2).is_some(), "two threads: inside tract's pool");
+        let two = inside(2);
+        assert_eq!(inside(1), (None, 1), "one thread: the caller's own");
+        assert!(two.0.is_some(), "two threads: on one of the pool's workers");
+        assert_eq!(two.1, 2, "with the pool as tract's executor");
+        assert_eq!(
+            current_executor_threads(),
+            1,
+            "outside a run, tract stays single"
+        );
     }
 }
