@@ -52,9 +52,9 @@ impl Model {
             ));
         }
         #[cfg(feature = "threads")]
-        let pool = set_threads(opts.threads)?;
+        let pool = thread_pool(opts.threads)?;
         #[cfg(not(feature = "threads"))]
-        set_threads(opts.threads)?;
+        thread_pool(opts.threads)?;
         let name = path.to_string_lossy();
         let (manifest, typed, slots) =
             if name.ends_with(".nnef.tgz") || name.ends_with(".nnef.tar") || path.is_dir() {
@@ -116,12 +116,12 @@ impl Model {
         Ok(inputs)
     }
 
-    /// Runs `f` on the tract state: inside this model's thread pool when it has one, as
-    /// tract's executor for that run only, so that the calling thread is one of the
-    /// pool's workers and models loaded with other thread counts do not interfere. Called from outside, the pool's
-    /// threads run beside the caller, which evaluates every operator between two
-    /// products: on two cores three threads share them, and tract ran slower at two
-    /// threads than at one (docs/BENCHMARKS.md, session 44).
+    /// Runs `f` on the tract state: inside this model's thread pool when it has one,
+    /// with the pool as tract's executor for that run only. So the calling thread is one
+    /// of the pool's workers; called from outside, the pool's threads spin beside the
+    /// caller while it evaluates every operator between two products, three threads on
+    /// two cores, and tract ran slower at two threads than at one (docs/BENCHMARKS.md,
+    /// session 44). Models loaded with other thread counts do not change it.
     pub(crate) fn with_state<R: Send>(
         &mut self,
         f: impl FnOnce(&mut TypedSimpleState) -> R + Send,
@@ -200,7 +200,7 @@ impl std::error::Error for PredictError {}
 /// The pool of a model's runs when it has more than one thread (tract's default executor,
 /// used outside [`Model::with_state`], stays single-threaded).
 #[cfg(feature = "threads")]
-fn set_threads(threads: usize) -> Result<Option<std::sync::Arc<rayon::ThreadPool>>, InferError> {
+fn thread_pool(threads: usize) -> Result<Option<std::sync::Arc<rayon::ThreadPool>>, InferError> {
     if threads <= 1 {
         return Ok(None);
     }
@@ -214,7 +214,7 @@ fn set_threads(threads: usize) -> Result<Option<std::sync::Arc<rayon::ThreadPool
 
 /// Without rayon tract runs on the calling thread only: more is refused, not ignored.
 #[cfg(not(feature = "threads"))]
-fn set_threads(threads: usize) -> Result<(), InferError> {
+fn thread_pool(threads: usize) -> Result<(), InferError> {
     match threads {
         0 | 1 => Ok(()),
         n => Err(InferError::SingleThreaded(n)),
