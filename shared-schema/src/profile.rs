@@ -31,6 +31,11 @@ pub struct GripperProfile {
     /// go of a swept puck at speed) instead of opening in place first. Off by default.
     #[serde(default)]
     pub release_on_the_move: bool,
+    /// An object still held this many steps after the plan's last waypoint is let go:
+    /// the plan ended short of the release its carry was heading for. 0 (the default,
+    /// for profiles older than the field): held until the episode ends.
+    #[serde(default)]
+    pub release_idle_steps: u16,
 }
 
 /// Axis-aligned box the tool centre point must stay in, robot frame.
@@ -144,6 +149,33 @@ pub struct DepthLimits {
     /// top. 0 (the default): the window's mean x, y and its highest point.
     #[serde(default)]
     pub surface_share: f32,
+    /// With a grasp window and no `surface_share`: neighbouring points whose heights
+    /// differ by at most this much (metres) form one surface, and the fix is the surface
+    /// under the plan's grasp point, grown from the window's point nearest it. A cube
+    /// against a bin's taller wall is one component with the wall; its top is a surface
+    /// of its own. 0 (the default): the window's mean x, y and its highest point.
+    #[serde(default)]
+    pub local_step: f32,
+    /// With `local_step`: that surface is the fix only when it holds at least this share
+    /// of the window's points (it is the object, and the rest a wall beside it); else
+    /// the whole window is (a handle's bar is a small part of its window). 0 (the
+    /// default) with `local_step`: always the surface.
+    #[serde(default)]
+    pub local_share: f32,
+    /// The open hand's footprint around the fix, metres: half its width along x and half
+    /// the fingers' span along y, the axis they close on. Whatever stands
+    /// `finger_clearance` above the fix's top inside it would stop a finger on the way
+    /// down (a bin's wall beside a cube), so the fix moves along y until the span clears
+    /// it, by at most `finger_shift`; not when both sides are blocked. `[0, 0]` (the
+    /// default): no clearance.
+    #[serde(default)]
+    pub finger_reach: [f32; 2],
+    /// Height above the fix's top that makes a point an obstacle to the fingers, metres.
+    #[serde(default)]
+    pub finger_clearance: f32,
+    /// Largest shift of the fix that clears the fingers, metres.
+    #[serde(default)]
+    pub finger_shift: f32,
 }
 
 fn default_slip_steps() -> u16 {

@@ -202,6 +202,10 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
                 "max_component_fraction",
                 "grasp_window",
                 "surface_share",
+                "local_step",
+                "local_share",
+                "finger_",
+                "release_idle_steps",
                 "retries",
                 "slip_steps",
                 "lift_speed",
@@ -217,6 +221,13 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
     assert_eq!(p.depth.support_fraction, 0.0);
     assert_eq!(p.depth.support_band, 0.01);
     assert_eq!(p.depth.max_component_fraction, 1.0);
+    let d = &p.depth;
+    assert_eq!(
+        (d.local_step, d.local_share, d.finger_reach, d.finger_shift),
+        (0.0, 0.0, [0.0; 2], 0.0),
+        "the window's own fix, fingers not cleared: as before"
+    );
+    assert_eq!(p.gripper.release_idle_steps, 0, "held to the end: as before");
     assert_eq!(
         (
             p.grasp.retries,

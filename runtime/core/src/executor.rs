@@ -76,6 +76,8 @@ pub struct Executor {
     settles: bool,
     /// Bit `i`: the grasp of waypoint `i` starts in place (see `detour`).
     in_place: u16,
+    /// Steps since the plan's last waypoint (see `lets_go`).
+    idle_steps: u16,
     events: Vec<ExecutorEvent, MAX_EVENTS>,
 }
 
@@ -107,6 +109,7 @@ impl Executor {
             empty_steps: 0,
             settles: false,
             in_place: 0,
+            idle_steps: 0,
             events: Vec::new(),
         }
     }
@@ -142,6 +145,7 @@ impl Executor {
         self.empty_steps = 0;
         self.settles = false;
         self.in_place = 0;
+        self.idle_steps = 0;
         self.events.clear();
     }
 
@@ -177,6 +181,7 @@ impl Executor {
         self.index = 0;
         self.settles = false;
         self.in_place = 0;
+        self.idle_steps = 0;
         self.plan = Some(prepared);
         Ok(report)
     }
@@ -397,6 +402,10 @@ impl Executor {
             }
             let Some(active) = self.active.as_mut() else {
                 self.asked_depth = false;
+                self.idle_steps = self.idle_steps.saturating_add(1);
+                if self.lets_go(gripper) {
+                    self.last_gripper = self.lim.gripper.open;
+                }
                 let action = self.settle(tcp);
                 return self.command(action, Primitive::Hold, Status::PlanComplete);
             };
@@ -467,6 +476,18 @@ impl Executor {
             action.delta = move_delta(tcp, w.position, self.lim.motion.gain, &self.lim.action);
         }
         action
+    }
+
+    /// True when the plan is over and the hand, commanded closed, still holds something
+    /// (the opening reads above closed-on-nothing) after the profile's
+    /// `release_idle_steps`: the plan ended short of where its carry lets go.
+    fn lets_go(&self, gripper: f32) -> bool {
+        let g = &self.lim.gripper;
+        let closed = self.last_gripper == g.close;
+        g.release_idle_steps > 0
+            && self.idle_steps >= g.release_idle_steps
+            && closed
+            && gripper > g.closed_on_nothing
     }
 
     /// True while the active grasp has localised an object at least once.

@@ -255,17 +255,64 @@ impl Localiser {
                 Some(win) if limits.surface_share > 0.0 => self
                     .surface(c.seed, w, h, &point_at, win, limits, v.pixels)
                     .unwrap_or(whole),
+                Some(win) if limits.local_step > 0.0 && limits.local_step.is_finite() => self
+                    .local(c.seed, w, h, &point_at, win, limits, v)
+                    .unwrap_or(whole),
                 _ => whole,
             }
         } else {
             let n = c.pixels as f32;
             [c.sum_x / n, c.sum_y / n, c.top]
         };
+        let position = self.clear_fingers(position, w * h, &point_at, limits);
         Ok(ObjectFix {
             position,
             pixels: c.pixels,
             components,
         })
+    }
+
+    /// The fix moved along y so that the open fingers' footprint clears every candidate
+    /// standing `finger_clearance` above its top (see [`DepthLimits::finger_reach`]).
+    /// Candidates are the pixels the passes above left marked, so only those are
+    /// back-projected again.
+    fn clear_fingers(
+        &self,
+        fix: Vec3,
+        pixels: usize,
+        point: &impl Fn(usize) -> Option<Vec3>,
+        limits: &DepthLimits,
+    ) -> Vec3 {
+        let [rx, ry] = limits.finger_reach;
+        let max_shift = limits.finger_shift;
+        if !(rx > 0.0 && ry > 0.0 && max_shift > 0.0 && rx.is_finite() && ry.is_finite()) {
+            return fix;
+        }
+        let above = fix[2] + limits.finger_clearance;
+        // the shift each side's obstacles need: up (+y) for those below the fix, down
+        // for those above it
+        let (mut up, mut down) = (0.0f32, 0.0f32);
+        for i in 0..pixels {
+            if self.mask[i] == EMPTY {
+                continue;
+            }
+            let Some(p) = point(i) else { continue };
+            let (dx, dy) = (p[0] - fix[0], p[1] - fix[1]);
+            if p[2] <= above || dx.abs() > rx || dy.abs() > ry {
+                continue;
+            }
+            if dy < 0.0 {
+                up = up.max(dy + ry);
+            } else {
+                down = down.max(ry - dy);
+            }
+        }
+        let shift = match (up > 0.0, down > 0.0) {
+            (true, false) => up.min(max_shift),
+            (false, true) => -down.min(max_shift),
+            _ => 0.0,
+        };
+        [fix[0], fix[1] + shift, fix[2]]
     }
 
     /// Pass 2, with a support of `count` pixels: in every component that holds at least
@@ -346,6 +393,84 @@ impl Localiser {
         }
         let c = count as f32;
         (count > 0).then(|| [sx / c, sy / c, sz / c])
+    }
+
+    /// The surface under the focus `f` inside the window `(f, r2)`: grown from the
+    /// component's window point nearest `f` through 4-neighbours whose heights differ by
+    /// at most `local_step`, as its mean x, y and highest point; `None` when it is smaller
+    /// than the minimum component, holds less than `local_share` of the `whole` window's
+    /// points, or holds the window's highest point (the window's fix then stands: a
+    /// smaller surface would move it by a few edge pixels). The component is collected again, then its list on the stack is
+    /// overwritten by the surface's queue: fixed memory stays the mask and the stack.
+    #[allow(clippy::too_many_arguments)]
+    fn local(
+        &mut self,
+        seed: u32,
+        w: usize,
+        h: usize,
+        point: &impl Fn(usize) -> Option<Vec3>,
+        (f, r2): ([f32; 2], f32),
+        limits: &DepthLimits,
+        whole: Window,
+    ) -> Option<Vec3> {
+        for m in self.mask[..w * h].iter_mut() {
+            if *m == VISITED {
+                *m = OBJECT;
+            }
+        }
+        let n = self.collect(seed as usize, w, h);
+        let gap = |p: &Vec3| {
+            let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
+            dx * dx + dy * dy
+        };
+        let mut start: Option<(f32, usize)> = None;
+        for k in 0..n {
+            let i = self.stack[k] as usize;
+            if let Some(d) = point(i).map(|p| gap(&p)).filter(|&d| d <= r2) {
+                if start.is_none_or(|(b, _)| d < b) {
+                    start = Some((d, i));
+                }
+            }
+        }
+        let (_, start) = start?;
+        self.mask[start] = KEPT;
+        self.stack[0] = start as u16;
+        let (mut head, mut tail) = (0usize, 1usize);
+        let (mut sx, mut sy, mut top) = (0.0f32, 0.0f32, f32::NEG_INFINITY);
+        while head < tail {
+            let i = self.stack[head] as usize;
+            head += 1;
+            let Some(p) = point(i) else { continue };
+            (sx, sy, top) = (sx + p[0], sy + p[1], top.max(p[2]));
+            let (col, row) = (i % w, i / w);
+            let neighbours = [
+                (col > 0).then(|| i - 1),
+                (col + 1 < w).then(|| i + 1),
+                (row > 0).then(|| i - w),
+                (row + 1 < h).then(|| i + w),
+            ];
+            for j in neighbours.into_iter().flatten() {
+                if self.mask[j] != VISITED {
+                    continue;
+                }
+                let joins = point(j)
+                    .is_some_and(|q| gap(&q) <= r2 && (q[2] - p[2]).abs() <= limits.local_step);
+                if joins {
+                    self.mask[j] = KEPT;
+                    self.stack[tail] = j as u16;
+                    tail += 1;
+                }
+            }
+        }
+        let share = tail as f32 / whole.pixels.max(1) as f32;
+        let small = tail < (limits.min_component_pixels as usize).max(1);
+        // the window's highest point on this surface: the whole window is the same fix
+        let on_top = top >= whole.top - limits.local_step;
+        if small || on_top || share < limits.local_share {
+            return None;
+        }
+        let c = tail as f32;
+        Some([sx / c, sy / c, top])
     }
 
     /// Breadth-first fill from `seed` over candidate pixels, marking them visited: the

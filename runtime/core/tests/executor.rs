@@ -180,6 +180,45 @@ fn a_plan_that_ends_carrying_ends_in_a_zero_hold() {
 }
 
 #[test]
+fn an_object_still_held_after_the_plan_is_let_go() {
+    let p = plan(&[([0.0, 0.7, 0.05], 0), ([0.0, 0.7, 0.02], 1), (GOAL, 1)]);
+    let wait = profile().gripper.release_idle_steps;
+    assert!(wait > 0, "the shipped Sawyer profile lets go");
+    // the gripper commands after the plan's end, for a hand holding the block or empty
+    let after_end = |empty: bool| {
+        let mut exec = executor();
+        exec.start_episode(6, profile().eye_in_hand.intrinsics);
+        exec.set_plan(&p).unwrap();
+        let mut robot = SimRobot::new([0.0, 0.6, 0.2], vec![BLOCK]);
+        let n = run(&mut exec, &mut robot, 800).len() as u64;
+        assert!(robot.held.is_some(), "carried to the end");
+        if empty {
+            robot.gripper = profile().gripper.closed_on_nothing;
+        }
+        (0..wait as u64 + 10)
+            .map(|t| {
+                let c = exec.step(&robot.state(false), (n + t) * 12);
+                assert_eq!(c.status, Status::PlanComplete);
+                c.action.gripper
+            })
+            .collect::<Vec<f32>>()
+    };
+    let held = after_end(false);
+    let first_open = held.iter().position(|&g| g < 0.0).expect("let go");
+    // `run`'s last command was the plan end's first step, so these start at its second
+    assert_eq!(first_open + 2, wait as usize, "{held:?}");
+    assert!(
+        held[first_open..].iter().all(|&g| g < 0.0),
+        "and stays open"
+    );
+    let empty = after_end(true);
+    assert!(
+        empty.iter().all(|&g| g > 0.0),
+        "an empty closed hand stays closed"
+    );
+}
+
+#[test]
 fn hand_closed_moves_close_the_hand_and_the_grasp_still_opens_it() {
     let mut exec = executor_with_hand();
     exec.start_episode(3, profile().eye_in_hand.intrinsics);

@@ -2,7 +2,8 @@
 
 mod common;
 
-use awda_core::{LocaliseError, Localiser};
+use awda_core::{LocaliseError, Localiser, Reference};
+use awda_schema::profile::DepthLimits;
 use awda_schema::{DepthObservation, DepthUnit, DepthView, Intrinsics};
 use common::{camera_pose, observation, profile, render, Block, BACKGROUND};
 
@@ -220,4 +221,132 @@ fn the_fingers_above_the_ceiling_are_not_objects() {
     assert_eq!(f.components, 1, "{f:?}");
     assert!(close(f.position[0], b.centre[0], 0.003), "{f:?} vs {b:?}");
     assert!(close(f.position[2], b.top, 0.002), "{f:?}");
+}
+
+/// Localises as a grasp does: nearest `at`, its fix read in the window around it.
+fn locate_at(
+    data: &[u8],
+    limits: &DepthLimits,
+    at: [f32; 3],
+) -> Result<awda_core::ObjectFix, LocaliseError> {
+    let obs = observation(&k(), camera_pose(TCP), data);
+    let r = Reference {
+        near: Some(at),
+        focus: Some(at),
+    };
+    Localiser::default().locate_near(&obs, &k(), limits, TCP[2] - 0.01, r)
+}
+
+/// A 4 cm cube 5 cm tall, `dx`, `dy` from below the camera.
+fn cube(dx: f32, dy: f32) -> Block {
+    Block {
+        top: 0.05,
+        ..puck(dx, dy)
+    }
+}
+
+/// A wall 6 cm tall along y, its inner face at x offset `face` from below the camera.
+fn wall_along_y(face: f32) -> Block {
+    let c = below_camera();
+    Block {
+        centre: [c[0] + face + 0.005, c[1]],
+        half: [0.005, 0.09],
+        bottom: 0.0,
+        top: 0.06,
+    }
+}
+
+/// A wall along x, its inner face at y offset `face` (its body on the far side).
+fn wall_along_x(face: f32, top: f32) -> Block {
+    let c = below_camera();
+    let side = face.signum() * 0.005;
+    Block {
+        centre: [c[0], c[1] + face + side],
+        half: [0.09, 0.005],
+        bottom: 0.0,
+        top,
+    }
+}
+
+#[test]
+fn a_cube_against_a_taller_wall_is_found_by_its_own_top() {
+    // the cube touches the wall: one component, and the window around the plan's point
+    // holds the wall's top, 1 cm above the cube's
+    let b = cube(0.0, 0.0);
+    let data = render(&k(), &camera_pose(TCP), &[b, wall_along_y(0.02)], Some(0.0));
+    let at = [b.centre[0], b.centre[1], 0.02];
+    let limits = profile().depth;
+    assert!(
+        limits.local_step > 0.0,
+        "the shipped Sawyer profile takes the local surface"
+    );
+    let f = locate_at(&data, &limits, at).unwrap();
+    // the wall's face seen from above joins the cube's top by one row of pixels
+    assert!(close(f.position[0], b.centre[0], 0.005), "{f:?} vs {b:?}");
+    assert!(close(f.position[1], b.centre[1], 0.003), "{f:?} vs {b:?}");
+    assert!(close(f.position[2], b.top, 0.002), "{f:?}");
+    // the control: the whole window's mean is pulled to the wall, its top is the wall's
+    let whole = DepthLimits {
+        local_step: 0.0,
+        ..limits
+    };
+    let f = locate_at(&data, &whole, at).unwrap();
+    assert!(f.position[0] > b.centre[0] + 0.008, "{f:?}");
+    assert!(close(f.position[2], 0.06, 0.002), "{f:?}");
+}
+
+#[test]
+fn a_handle_above_its_lid_keeps_the_windows_top() {
+    // a bar 1 cm wide standing 5 cm above a lid that fills the window: the surface under
+    // the plan's point is the lid, a small share of the window is the bar
+    let c = below_camera();
+    let lid = Block {
+        centre: c,
+        half: [0.06, 0.06],
+        bottom: 0.0,
+        top: 0.02,
+    };
+    let bar = Block {
+        centre: [c[0] + 0.01, c[1]],
+        half: [0.005, 0.03],
+        bottom: 0.02,
+        top: 0.07,
+    };
+    let data = render(&k(), &camera_pose(TCP), &[lid, bar], Some(0.0));
+    let f = locate_at(&data, &profile().depth, [c[0], c[1], 0.03]).unwrap();
+    assert!(close(f.position[2], bar.top, 0.002), "{f:?}");
+}
+
+#[test]
+fn the_fingers_clear_a_wall_beside_the_cube() {
+    let b = cube(0.0, 0.0);
+    let at = [b.centre[0], b.centre[1], 0.02];
+    let limits = profile().depth;
+    let [_, reach] = limits.finger_reach;
+    assert!(
+        reach > 0.0 && limits.finger_shift > 0.0,
+        "the Sawyer clears its fingers"
+    );
+    let fix_y = |walls: &[Block]| {
+        let mut scene = vec![b];
+        scene.extend_from_slice(walls);
+        let data = render(&k(), &camera_pose(TCP), &scene, Some(0.0));
+        locate_at(&data, &limits, at).unwrap().position[1] - b.centre[1]
+    };
+    // a wall 4.7 cm in front (-y): a finger 6 cm out would land on it, so the fix moves
+    // back (+y) until the finger clears the face, by at most `finger_shift`
+    let front = wall_along_x(-0.047, 0.06);
+    let shift = fix_y(&[front]);
+    assert!(
+        shift > 0.008 && shift <= limits.finger_shift + 1e-4,
+        "{shift}"
+    );
+    let far_side = fix_y(&[wall_along_x(0.047, 0.06)]);
+    assert!(close(far_side, -shift, 0.002), "{far_side} vs {shift}");
+    // walls on both sides: no move clears both, the fix stays on the cube
+    let both = fix_y(&[front, wall_along_x(0.047, 0.06)]);
+    assert!(close(both, 0.0, 0.002), "{both}");
+    // a wall lower than the cube's top is no obstacle
+    let low = fix_y(&[wall_along_x(-0.047, 0.03)]);
+    assert!(close(low, 0.0, 0.002), "{low}");
 }

@@ -103,6 +103,7 @@ fn control_steps_allocate_nothing() {
     });
     assert_eq!(located, 2, "localisation ran");
     assert_eq!(n, 0, "grasp steps with localisation allocated");
+    local_surface_and_finger_clearance();
 
     // a move with the hand closed, then the plan's end, settling on its last waypoint
     let mut exec = Box::new(executor_with_hand());
@@ -131,8 +132,80 @@ fn control_steps_allocate_nothing() {
     assert!(c.action.delta[2] < 0.0, "settling towards the waypoint");
     assert_eq!(n, 0, "closed-hand moves and settling allocated");
 
+    // the hand still holds something after the plan's end: it lets go
+    let mut last = None;
+    let n = allocations_during(|| {
+        for i in 20..60 {
+            let s = State {
+                step: i,
+                tcp: [0.0, 0.7, 0.155],
+                gripper: 0.45,
+                depth: None,
+            };
+            last = Some(exec.step(&s, i as u64));
+        }
+    });
+    assert!(last.unwrap().action.gripper < 0.0, "let go");
+    assert_eq!(n, 0, "letting go after the plan allocated");
+
     blocked_descent_slow_lift_and_carry();
     blocked_approach_detour();
+}
+
+/// Part of the one test above: a cube against a taller wall, so the fix is the cube's
+/// own surface, and a cube near a wall in front, so the fingers' clearance moves it.
+fn local_surface_and_finger_clearance() {
+    let k = profile().eye_in_hand.intrinsics;
+    let tcp = [0.0, 0.7, 0.15];
+    let pose = camera_pose(tcp);
+    let c = [pose.position[0], pose.position[1]];
+    let wall = |centre: [f32; 2], half: [f32; 2]| Block {
+        centre,
+        half,
+        bottom: 0.0,
+        top: 0.06,
+    };
+    let cube = Block {
+        top: 0.05,
+        ..wall(c, [0.02, 0.02])
+    };
+    let side = wall([c[0] + 0.025, c[1]], [0.005, 0.09]);
+    let front = wall([c[0], c[1] - 0.052], [0.09, 0.005]);
+    let mut exec = Box::new(executor());
+    for (episode, scene) in [(4, [cube, side]), (5, [cube, front])] {
+        let data = render(&k, &pose, &scene, Some(0.0));
+        exec.start_episode(episode, k);
+        exec.set_plan(&plan(&[([c[0], c[1], 0.02], 1)])).unwrap();
+        let mut fix = None;
+        let n = allocations_during(|| {
+            let s = State {
+                step: 0,
+                tcp,
+                gripper: 1.0,
+                depth: Some(observation(&k, pose, &data)),
+            };
+            exec.step(&s, 0);
+            fix = exec.events().iter().find_map(|e| match e {
+                awda_core::ExecutorEvent::Located(f) => Some(*f),
+                _ => None,
+            });
+        });
+        let f = fix.expect("localisation ran");
+        assert!(
+            (f.position[2] - cube.top).abs() < 0.003,
+            "the cube's top: {f:?}"
+        );
+        if episode == 5 {
+            assert!(
+                f.position[1] > c[1] + 0.003,
+                "moved off the front wall: {f:?}"
+            );
+        }
+        assert_eq!(
+            n, 0,
+            "the local surface and the fingers' clearance allocated"
+        );
+    }
 }
 
 /// Part of the one test above: a raised approach held back by a shelf times out, the

@@ -196,3 +196,54 @@ fn pp_can_beside_a_taller_box_is_found_by_its_top_surface() {
     let f = fx.locate_grasp(&highest).unwrap();
     assert!(f.position[2] > can_top + 0.04, "{f:?}");
 }
+
+#[test]
+fn bin_picking_cube_against_the_bins_wall_is_found_by_its_own_top() {
+    // Hover images of two episodes whose grasps failed (session 45): the cube's top
+    // (5 cm) touches the +x wall's (6 cm) in the image, so they are one component, and
+    // the window's mean lay 1 cm towards the wall, where the fingers landed on it.
+    // the fingers' clearance off: it moves episode 7's fix (the next test)
+    let limits = DepthLimits {
+        finger_reach: [0.0; 2],
+        ..profile().depth
+    };
+    for name in ["bin-picking-s0e1f4", "bin-picking-s0e7f5"] {
+        let fx = load(name);
+        let f = fx.locate_grasp(&limits).unwrap();
+        assert!(
+            fx.xy_error(&f) < 0.008,
+            "{name}: {f:?} vs object {:?}",
+            fx.object
+        );
+        assert!((f.position[2] - 0.05).abs() < 0.003, "{name}: {f:?}");
+        let whole = DepthLimits {
+            local_step: 0.0,
+            ..limits
+        };
+        let near = fx.xy_error(&f);
+        let f = fx.locate_grasp(&whole).unwrap();
+        assert!(fx.xy_error(&f) > near + 0.005, "{name}: {f:?} vs {near}");
+        assert!(f.position[2] > 0.058, "{name}: the wall's top: {f:?}");
+    }
+}
+
+#[test]
+fn bin_picking_fingers_stand_off_the_front_wall() {
+    // episode 7's cube lies 4.2 cm from the -y wall's face: a hand centred on it puts the
+    // front finger on the wall's top, so the fix moves to +y (the probe: at +1 cm the
+    // hand reaches the cube's height, at +2 cm it touches nothing)
+    let fx = load("bin-picking-s0e7f5");
+    let limits = profile().depth;
+    let f = fx.locate_grasp(&limits).unwrap();
+    let centred = DepthLimits {
+        finger_reach: [0.0; 2],
+        ..limits
+    };
+    let c = fx.locate_grasp(&centred).unwrap();
+    let shift = f.position[1] - c.position[1];
+    assert!(
+        shift > 0.005 && shift <= limits.finger_shift,
+        "{f:?} vs {c:?}"
+    );
+    assert_eq!(f.position[0], c.position[0]);
+}

@@ -31,6 +31,7 @@ fn limits() -> Limits {
             closed_on_nothing: 0.3,
             settle_steps: 20,
             release_on_the_move: true,
+            release_idle_steps: 0,
         },
         workspace: Workspace {
             low: [-0.5, 0.35, 0.0],
@@ -65,6 +66,11 @@ fn limits() -> Limits {
             max_component_fraction: 1.0,
             grasp_window: 0.04,
             surface_share: 0.0,
+            local_step: 0.0,
+            local_share: 0.0,
+            finger_reach: [0.0, 0.0],
+            finger_clearance: 0.0,
+            finger_shift: 0.0,
         },
         safety: SafetyLimits {
             watchdog_ms: 2000,

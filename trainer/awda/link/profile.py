@@ -12,7 +12,7 @@ import tomllib
 from awda.link.limits import MAX_NAME_LEN
 from awda.link.manifest import write_atomic
 from awda.link.messages import Intrinsics, Pose, Vec3
-from awda.link.wire import BOOL, F32, U16, U32, Str, Struct
+from awda.link.wire import BOOL, F32, U16, U32, Seq, Str, Struct
 
 
 @dataclass(frozen=True)
@@ -32,6 +32,7 @@ class GripperProfile:
     closed_on_nothing: Annotated[float, F32]
     settle_steps: Annotated[int, U16]
     release_on_the_move: Annotated[bool, BOOL] = False
+    release_idle_steps: Annotated[int, U16] = 0
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,11 @@ class DepthLimits:
     max_component_fraction: Annotated[float, F32] = 1.0
     grasp_window: Annotated[float, F32] = 0.0
     surface_share: Annotated[float, F32] = 0.0
+    local_step: Annotated[float, F32] = 0.0
+    local_share: Annotated[float, F32] = 0.0
+    finger_reach: Annotated[tuple[float, float], Seq(F32, length=2)] = (0.0, 0.0)
+    finger_clearance: Annotated[float, F32] = 0.0
+    finger_shift: Annotated[float, F32] = 0.0
 
 
 @dataclass(frozen=True)
