@@ -227,7 +227,10 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
         (0.0, 0.0, [0.0; 2], 0.0),
         "the window's own fix, fingers not cleared: as before"
     );
-    assert_eq!(p.gripper.release_idle_steps, 0, "held to the end: as before");
+    assert_eq!(
+        p.gripper.release_idle_steps, 0,
+        "held to the end: as before"
+    );
     assert_eq!(
         (
             p.grasp.retries,

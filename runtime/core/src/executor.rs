@@ -8,7 +8,7 @@
 
 use crate::grasp::Grasp;
 use crate::localise::{LocaliseError, Localiser, ObjectFix, Reference};
-use crate::motion::move_delta;
+use crate::motion::{move_delta, norm, sub};
 use crate::plan::{prepare_plan, PlanError, PreparedPlan};
 use crate::primitive::{Active, Hand, Limits, Outcome};
 use crate::safety::{finite3, hold, sanitise, Watchdog};
@@ -16,6 +16,10 @@ use crate::table::{Transition, TransitionTable};
 use awda_schema::manifest::AttributeTiming;
 use awda_schema::message::{Command, EpisodeSummary, PlanReport, State};
 use awda_schema::{HoldReason, Intrinsics, Plan, Primitive, Status, Vec3};
+
+/// A hand that moves less than this (metres) after the plan's end stands still: an
+/// object it still holds is let go after the profile's `release_idle_steps` of it.
+pub const STILL: f32 = 0.002;
 use heapless::Vec;
 
 /// Most events kept per step.
@@ -76,8 +80,10 @@ pub struct Executor {
     settles: bool,
     /// Bit `i`: the grasp of waypoint `i` starts in place (see `detour`).
     in_place: u16,
-    /// Steps since the plan's last waypoint (see `lets_go`).
+    /// Steps since the plan's last waypoint that the hand stayed within [`STILL`] of
+    /// `still_at` (see `lets_go`).
     idle_steps: u16,
+    still_at: Vec3,
     events: Vec<ExecutorEvent, MAX_EVENTS>,
 }
 
@@ -110,6 +116,7 @@ impl Executor {
             settles: false,
             in_place: 0,
             idle_steps: 0,
+            still_at: [0.0; 3],
             events: Vec::new(),
         }
     }
@@ -402,7 +409,7 @@ impl Executor {
             }
             let Some(active) = self.active.as_mut() else {
                 self.asked_depth = false;
-                self.idle_steps = self.idle_steps.saturating_add(1);
+                self.count_still(tcp);
                 if self.lets_go(gripper) {
                     self.last_gripper = self.lim.gripper.open;
                 }
@@ -478,9 +485,20 @@ impl Executor {
         action
     }
 
+    /// Counts the plan's end steps on which the hand stays within [`STILL`] of where the
+    /// count began; a hand that moves further starts it again (a loaded hand still
+    /// catching up with its carry may yet bring the object to its goal).
+    fn count_still(&mut self, tcp: Vec3) {
+        if self.idle_steps == 0 || norm(sub(tcp, self.still_at)) > STILL {
+            self.still_at = tcp;
+            self.idle_steps = 0;
+        }
+        self.idle_steps = self.idle_steps.saturating_add(1);
+    }
+
     /// True when the plan is over and the hand, commanded closed, still holds something
-    /// (the opening reads above closed-on-nothing) after the profile's
-    /// `release_idle_steps`: the plan ended short of where its carry lets go.
+    /// (the opening reads above closed-on-nothing) after standing still for the
+    /// profile's `release_idle_steps`: the plan ended short of where its carry lets go.
     fn lets_go(&self, gripper: f32) -> bool {
         let g = &self.lim.gripper;
         let closed = self.last_gripper == g.close;

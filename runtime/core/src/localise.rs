@@ -21,6 +21,9 @@
 //! grasp window, a profile's `surface_share` takes the object's top surface (the highest
 //! well-filled pair of height bands) rather than its highest point: a can touching a
 //! taller box shares the box's component, and a sliver of the box in the window is higher.
+//! A profile's `local_step` takes the surface under the plan's grasp point instead (a cube
+//! against a bin's taller wall), and its `finger_reach` moves the fix off whatever would
+//! stop a finger on the way down.
 
 use crate::geometry::{pixel_to_robot, EyeInHand};
 use awda_schema::image::{DepthView, ImageError};
@@ -400,8 +403,9 @@ impl Localiser {
     /// at most `local_step`, as its mean x, y and highest point; `None` when it is smaller
     /// than the minimum component, holds less than `local_share` of the `whole` window's
     /// points, or holds the window's highest point (the window's fix then stands: a
-    /// smaller surface would move it by a few edge pixels). The component is collected again, then its list on the stack is
-    /// overwritten by the surface's queue: fixed memory stays the mask and the stack.
+    /// smaller surface would move it by a few edge pixels). The component is collected
+    /// again, then its list on the stack is overwritten by the surface's queue: fixed
+    /// memory stays the mask and the stack.
     #[allow(clippy::too_many_arguments)]
     fn local(
         &mut self,

@@ -184,8 +184,9 @@ fn an_object_still_held_after_the_plan_is_let_go() {
     let p = plan(&[([0.0, 0.7, 0.05], 0), ([0.0, 0.7, 0.02], 1), (GOAL, 1)]);
     let wait = profile().gripper.release_idle_steps;
     assert!(wait > 0, "the shipped Sawyer profile lets go");
-    // the gripper commands after the plan's end, for a hand holding the block or empty
-    let after_end = |empty: bool| {
+    // the gripper commands after the plan's end, for a hand holding the block or empty,
+    // standing still or creeping on by `creep` metres a step
+    let after_end = |empty: bool, creep: f32| {
         let mut exec = executor();
         exec.start_episode(6, profile().eye_in_hand.intrinsics);
         exec.set_plan(&p).unwrap();
@@ -197,13 +198,14 @@ fn an_object_still_held_after_the_plan_is_let_go() {
         }
         (0..wait as u64 + 10)
             .map(|t| {
+                robot.tcp[0] += creep;
                 let c = exec.step(&robot.state(false), (n + t) * 12);
                 assert_eq!(c.status, Status::PlanComplete);
                 c.action.gripper
             })
             .collect::<Vec<f32>>()
     };
-    let held = after_end(false);
+    let held = after_end(false, 0.0);
     let first_open = held.iter().position(|&g| g < 0.0).expect("let go");
     // `run`'s last command was the plan end's first step, so these start at its second
     assert_eq!(first_open + 2, wait as usize, "{held:?}");
@@ -211,11 +213,14 @@ fn an_object_still_held_after_the_plan_is_let_go() {
         held[first_open..].iter().all(|&g| g < 0.0),
         "and stays open"
     );
-    let empty = after_end(true);
+    let empty = after_end(true, 0.0);
     assert!(
         empty.iter().all(|&g| g > 0.0),
         "an empty closed hand stays closed"
     );
+    // a loaded hand still catching up with its carry may bring the object to its goal
+    let moving = after_end(false, awda_core::executor::STILL * 1.5);
+    assert!(moving.iter().all(|&g| g > 0.0), "a moving hand holds on");
 }
 
 #[test]
