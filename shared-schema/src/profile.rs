@@ -66,6 +66,10 @@ pub struct MoveGains {
     pub tolerance: f32,
     /// Step cap per waypoint; then the move is aborted.
     pub max_steps: u16,
+    /// The gain of an open-hand move in a plan that grasps nothing (a push or a
+    /// press); 0 (the default, for profiles older than the field): `gain`.
+    #[serde(default)]
+    pub push_gain: f32,
 }
 
 /// Grasp primitive gains and limits.

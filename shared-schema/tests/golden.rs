@@ -205,6 +205,7 @@ fn profiles_older_than_the_support_and_retry_fields_load_with_the_defaults() {
                 "local_step",
                 "local_share",
                 "finger_",
+                "push_gain",
                 "release_idle_steps",
                 "retries",
                 "slip_steps",

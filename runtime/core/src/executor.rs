@@ -647,9 +647,10 @@ impl Executor {
 /// grasp `in_place` starts without its hover (see `Executor::detour`).
 fn start_at(plan: &PreparedPlan, i: usize, lim: &Limits, in_place: bool) -> Active {
     let (t, next) = (plan.transitions[i], plan.transitions.get(i + 1).copied());
+    let pushing = !plan.transitions.contains(&Transition::Grasp);
     match t {
         Transition::Grasp if in_place => Active::Grasp(Grasp::in_place(plan.grasp_points[i])),
-        Transition::Grasp => Active::start(t, plan.grasp_points[i], next, lim),
-        _ => Active::start(t, plan.plan.waypoints[i].position, next, lim),
+        Transition::Grasp => Active::start(t, plan.grasp_points[i], next, pushing, lim),
+        _ => Active::start(t, plan.plan.waypoints[i].position, next, pushing, lim),
     }
 }

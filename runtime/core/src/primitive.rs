@@ -127,6 +127,9 @@ pub enum Active {
         /// A carry into a release on the move: at full speed through its waypoint
         /// (see [`Active::start`]).
         through: bool,
+        /// An open-hand move of a plan that grasps nothing: at `move.push_gain` (see
+        /// [`Active::start`]).
+        push: bool,
     },
     /// Grasp.
     Grasp(Grasp),
@@ -154,30 +157,45 @@ pub enum Outcome {
 }
 
 impl Active {
-    /// Starts the primitive of `t` towards `target`; `next` is the transition after it.
+    /// Starts the primitive of `t` towards `target`; `next` is the transition after it,
+    /// and `pushing` says the plan grasps nothing.
+    ///
+    /// An open-hand move of such a plan runs at `move.push_gain`: the hand slows into
+    /// its waypoints only within `max_component / push_gain` of them, as the experts push
+    /// at speed (plate-slide-back's plate stopped 8-10 cm short of its goal when every
+    /// push slowed from 10 cm out; docs/BENCHMARKS.md, session 45).
     ///
     /// A carry followed by a release on the move (`gripper.release_on_the_move`) goes
     /// through its waypoint at full speed instead of slowing down into it, so the object
     /// leaves the hand moving, as the experts let it go: sweep's puck, released at rest
     /// 10 cm before the goal, stopped short of it (docs/BENCHMARKS.md, session 28).
-    pub fn start(t: Transition, target: Vec3, next: Option<Transition>, lim: &Limits) -> Self {
+    pub fn start(
+        t: Transition,
+        target: Vec3,
+        next: Option<Transition>,
+        pushing: bool,
+        lim: &Limits,
+    ) -> Self {
         let mv = MoveTo::new(target);
         match t {
             Transition::Move => Active::Move {
                 mv,
                 hand: Hand::Open,
                 through: false,
+                push: pushing,
             },
             Transition::MoveClosed => Active::Move {
                 mv,
                 hand: Hand::Closed,
                 through: false,
+                push: false,
             },
             Transition::Carry => Active::Move {
                 mv,
                 hand: Hand::Holding,
                 through: lim.gripper.release_on_the_move
                     && next == Some(Transition::ReleaseThenMove),
+                push: false,
             },
             Transition::Grasp => Active::Grasp(Grasp::new(target)),
             Transition::ReleaseThenMove => Active::Release(ReleaseThenMove::new(target)),
@@ -242,12 +260,20 @@ impl Active {
             want_depth,
         };
         match self {
-            Active::Move { mv, hand, through } => {
-                let (gains, scale) = if *through {
+            Active::Move {
+                mv,
+                hand,
+                through,
+                push,
+            } => {
+                let (mut gains, scale) = if *through {
                     lim.through_move()
                 } else {
                     (lim.move_gains(*hand), lim.move_scale(*hand))
                 };
+                if *push && gains.push_gain > 0.0 {
+                    gains.gain = gains.push_gain;
+                }
                 match mv.step(tcp, &gains, &scale) {
                     MoveStep::Delta(d) => act(d, hand.closed(), false),
                     MoveStep::Reached => Outcome::Done { held: None },

@@ -878,3 +878,24 @@ fn adopted_positions_move_the_grasp_points_with_them() {
     assert_eq!(exec2.plan().unwrap().grasp_points, own);
     assert_ne!(before, own);
 }
+
+#[test]
+fn only_a_plan_that_grasps_nothing_pushes_at_the_push_gain() {
+    let first_action = |p: &Plan| {
+        let mut exec = executor();
+        exec.start_episode(7, profile().eye_in_hand.intrinsics);
+        exec.set_plan(p).unwrap();
+        let mut robot = SimRobot::new([0.27, 0.7, 0.2], vec![]);
+        exec.step(&robot.state(false), 0).action.delta[0]
+    };
+    let push = plan(&[([0.3, 0.7, 0.2], 0), ([0.3, 0.8, 0.2], 0)]);
+    // (the waypoint before a grasp is raised: the grasp comes second after it)
+    let pick = plan(&[
+        ([0.3, 0.7, 0.2], 0),
+        ([0.3, 0.8, 0.2], 0),
+        ([0.3, 0.8, 0.02], 1),
+    ]);
+    let l = profile();
+    assert_eq!(first_action(&push), l.action.max_component);
+    assert!((first_action(&pick) - l.motion.gain * 0.03).abs() < 1e-4);
+}

@@ -264,7 +264,7 @@ fn blocked_descent_slow_lift_and_carry() {
     let floor = object[2] + lim.grasp.descend_offset + 0.025;
     let mut g = Grasp::new(object);
     let mut tcp = [0.0, 0.7, 0.17];
-    let mut carry = Active::start(Transition::Carry, [0.3, 0.7, 0.2], None, &lim);
+    let mut carry = Active::start(Transition::Carry, [0.3, 0.7, 0.2], None, false, &lim);
     let mut end = None;
     let mut carried = None;
     let n = allocations_during(|| {

@@ -342,7 +342,7 @@ fn release_on_the_move_opens_while_moving() {
     let first = |on_the_move: bool| {
         let mut l = limits();
         l.gripper.release_on_the_move = on_the_move;
-        let mut a = Active::start(Transition::ReleaseThenMove, target, None, &l);
+        let mut a = Active::start(Transition::ReleaseThenMove, target, None, false, &l);
         match a.step(tcp, 0.5, None, &l) {
             Outcome::Act { action, .. } => action,
             other => panic!("{other:?}"),
@@ -364,7 +364,7 @@ fn carry_runs_at_the_profile_carry_speed_and_free_moves_do_not() {
     let mut l = limits();
     l.grasp.carry_speed = 0.3;
     let largest = |t: Transition| {
-        let mut a = Active::start(t, [0.3, 0.7, 0.2], None, &l);
+        let mut a = Active::start(t, [0.3, 0.7, 0.2], None, false, &l);
         match a.step([0.0, 0.7, 0.2], 0.5, None, &l) {
             Outcome::Act { action, .. } => action.delta.iter().fold(0.0f32, |m, x| m.max(x.abs())),
             other => panic!("{other:?}"),
@@ -387,7 +387,7 @@ fn a_slowed_carry_gets_steps_in_proportion() {
     );
     assert_eq!(l.move_gains(Hand::Open).max_steps, l.motion.max_steps);
     // held in place, a carry runs twice the move's step cap before it times out
-    let mut a = Active::start(Transition::Carry, [0.3, 0.7, 0.2], None, &l);
+    let mut a = Active::start(Transition::Carry, [0.3, 0.7, 0.2], None, false, &l);
     let stuck = [0.0, 0.7, 0.2];
     for _ in 0..2 * l.motion.max_steps {
         assert!(matches!(a.step(stuck, 0.5, None, &l), Outcome::Act { .. }));
@@ -407,7 +407,7 @@ fn a_carry_into_a_release_on_the_move_arrives_at_speed() {
     let speed = |next: Option<Transition>, on_the_move: bool| {
         let mut l = l;
         l.gripper.release_on_the_move = on_the_move;
-        let mut a = Active::start(Transition::Carry, target, next, &l);
+        let mut a = Active::start(Transition::Carry, target, next, false, &l);
         match a.step(near, 0.5, None, &l) {
             Outcome::Act { action, .. } => action.delta.iter().fold(0.0f32, |m, x| m.max(x.abs())),
             other => panic!("{other:?}"),
@@ -419,4 +419,40 @@ fn a_carry_into_a_release_on_the_move_arrives_at_speed() {
     let slowed = l.motion.gain * 1.5 * l.motion.tolerance;
     assert!((speed(Some(Transition::Carry), true) - slowed).abs() < 1e-5);
     assert!((speed(release, false) - slowed).abs() < 1e-5);
+}
+
+#[test]
+fn an_open_move_of_a_plan_without_grasps_pushes_at_the_push_gain() {
+    use awda_core::primitive::{Active, Outcome};
+    use awda_core::Transition;
+    let l = limits();
+    assert!(
+        l.motion.push_gain > l.motion.gain,
+        "the shipped Sawyer pushes briskly"
+    );
+    // the largest action component 3 cm before the waypoint
+    let near = |t: Transition, pushing: bool| {
+        let mut a = Active::start(t, [0.3, 0.7, 0.2], None, pushing, &l);
+        match a.step([0.27, 0.7, 0.2], 1.0, None, &l) {
+            Outcome::Act { action, .. } => action.delta.iter().fold(0.0f32, |m, x| m.max(x.abs())),
+            other => panic!("{other:?}"),
+        }
+    };
+    let slowing = l.motion.gain * 0.03;
+    assert!(slowing < l.action.max_component);
+    assert!((near(Transition::Move, false) - slowing).abs() < 1e-4);
+    assert_eq!(
+        near(Transition::Move, true),
+        l.action.max_component,
+        "still at speed"
+    );
+    // a closed-hand move (a press) and a carry keep the move's own gain
+    assert_eq!(
+        near(Transition::MoveClosed, true),
+        near(Transition::MoveClosed, false)
+    );
+    assert_eq!(
+        near(Transition::Carry, true),
+        near(Transition::Carry, false)
+    );
 }

@@ -41,6 +41,7 @@ fn limits() -> Limits {
             gain: 10.0,
             tolerance: 0.01,
             max_steps: 100,
+            push_gain: 0.0,
         },
         grasp: GraspGains {
             hover_height: 0.15,

@@ -58,6 +58,7 @@ class MoveGains:
     gain: Annotated[float, F32]
     tolerance: Annotated[float, F32]
     max_steps: Annotated[int, U16]
+    push_gain: Annotated[float, F32] = 0.0
 
 
 @dataclass(frozen=True)
