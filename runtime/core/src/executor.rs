@@ -50,7 +50,7 @@ pub enum ExecutorEvent {
     StepLimit,
 }
 
-/// The executor. About 50 KiB (the localiser's buffers): create it once at start-up.
+/// The executor. About 113 KiB (the localiser's buffers): create it once at start-up.
 pub struct Executor {
     lim: Limits,
     table: TransitionTable,

@@ -103,6 +103,8 @@ struct Window {
     sum_x: f32,
     sum_y: f32,
     top: f32,
+    /// The point nearest the focus in x, y: its squared distance and pixel.
+    nearest: (f32, u32),
 }
 
 /// A depth image's pixels as robot-frame points, kept when they are candidates: a reading
@@ -128,10 +130,14 @@ impl Candidates<'_> {
     }
 }
 
-/// Connected-component localiser with its buffers (about 48 KiB; allocate it once).
+/// Connected-component localiser with its buffers (about 112 KiB for 128 x 128 images;
+/// allocate it once).
 pub struct Localiser {
     mask: [u8; MAX_PIXELS],
     stack: [u16; MAX_PIXELS],
+    /// Each candidate's height from pass 1: the surface and finger passes compare
+    /// heights of many pixels and back-project only those they keep.
+    heights: [f32; MAX_PIXELS],
     bands: [u16; SUPPORT_BANDS],
 }
 
@@ -140,6 +146,7 @@ impl Default for Localiser {
         Self {
             mask: [EMPTY; MAX_PIXELS],
             stack: [0; MAX_PIXELS],
+            heights: [0.0; MAX_PIXELS],
             bands: [0; SUPPORT_BANDS],
         }
     }
@@ -196,10 +203,13 @@ impl Localiser {
         self.bands = [0; SUPPORT_BANDS];
         let band = limits.support_band;
         let estimate = limits.support_fraction > 0.0 && band > 0.0 && band.is_finite();
+        let mut highest = f32::NEG_INFINITY;
         for row in 0..h {
             for col in 0..w {
                 self.mask[row * w + col] = match points.at(col, row) {
                     Some(p) => {
+                        self.heights[row * w + col] = p[2];
+                        highest = highest.max(p[2]);
                         if estimate {
                             let b = (p[2] - table_floor) / band;
                             if b < SUPPORT_BANDS as f32 {
@@ -258,16 +268,16 @@ impl Localiser {
                 Some(win) if limits.surface_share > 0.0 => self
                     .surface(c.seed, w, h, &point_at, win, limits, v.pixels)
                     .unwrap_or(whole),
-                Some(win) if limits.local_step > 0.0 && limits.local_step.is_finite() => self
-                    .local(c.seed, w, h, &point_at, win, limits, v)
-                    .unwrap_or(whole),
+                Some(win) if limits.local_step > 0.0 && limits.local_step.is_finite() => {
+                    self.local(w, h, &point_at, win, limits, v).unwrap_or(whole)
+                }
                 _ => whole,
             }
         } else {
             let n = c.pixels as f32;
             [c.sum_x / n, c.sum_y / n, c.top]
         };
-        let position = self.clear_fingers(position, w * h, &point_at, limits);
+        let position = self.clear_fingers(position, w * h, highest, &point_at, limits);
         Ok(ObjectFix {
             position,
             pixels: c.pixels,
@@ -277,26 +287,28 @@ impl Localiser {
 
     /// The fix moved along y so that the open fingers' footprint clears every candidate
     /// standing `finger_clearance` above its top (see [`DepthLimits::finger_reach`]).
-    /// Candidates are the pixels the passes above left marked, so only those are
-    /// back-projected again.
+    /// Candidates are the pixels the passes above left marked, and only those above the
+    /// fix's top are back-projected again; none are when the `highest` candidate is not.
     fn clear_fingers(
         &self,
         fix: Vec3,
         pixels: usize,
+        highest: f32,
         point: &impl Fn(usize) -> Option<Vec3>,
         limits: &DepthLimits,
     ) -> Vec3 {
         let [rx, ry] = limits.finger_reach;
         let max_shift = limits.finger_shift;
-        if !(rx > 0.0 && ry > 0.0 && max_shift > 0.0 && rx.is_finite() && ry.is_finite()) {
+        let above = fix[2] + limits.finger_clearance;
+        let reach = rx > 0.0 && ry > 0.0 && rx.is_finite() && ry.is_finite();
+        if !(reach && max_shift > 0.0 && highest > above) {
             return fix;
         }
-        let above = fix[2] + limits.finger_clearance;
         // the shift each side's obstacles need: up (+y) for those below the fix, down
         // for those above it
         let (mut up, mut down) = (0.0f32, 0.0f32);
         for i in 0..pixels {
-            if self.mask[i] == EMPTY {
+            if self.mask[i] == EMPTY || self.heights[i] <= above {
                 continue;
             }
             let Some(p) = point(i) else { continue };
@@ -403,13 +415,12 @@ impl Localiser {
     /// at most `local_step`, as its mean x, y and highest point; `None` when it is smaller
     /// than the minimum component, holds less than `local_share` of the `whole` window's
     /// points, or holds the window's highest point (the window's fix then stands: a
-    /// smaller surface would move it by a few edge pixels). The component is collected
-    /// again, then its list on the stack is overwritten by the surface's queue: fixed
-    /// memory stays the mask and the stack.
+    /// smaller surface would move it by a few edge pixels). The fill left the chosen
+    /// component's pixels visited, and no other component touches them, so the growth
+    /// walks visited pixels: fixed memory stays the mask and the stack.
     #[allow(clippy::too_many_arguments)]
     fn local(
         &mut self,
-        seed: u32,
         w: usize,
         h: usize,
         point: &impl Fn(usize) -> Option<Vec3>,
@@ -417,34 +428,28 @@ impl Localiser {
         limits: &DepthLimits,
         whole: Window,
     ) -> Option<Vec3> {
-        for m in self.mask[..w * h].iter_mut() {
-            if *m == VISITED {
-                *m = OBJECT;
-            }
+        let start = whole.nearest.1 as usize;
+        // the surface holds its start, so a start this high holds the window's top
+        if !whole.nearest.0.is_finite() || self.heights[start] >= whole.top - limits.local_step {
+            return None;
         }
-        let n = self.collect(seed as usize, w, h);
         let gap = |p: &Vec3| {
             let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
             dx * dx + dy * dy
         };
-        let mut start: Option<(f32, usize)> = None;
-        for k in 0..n {
-            let i = self.stack[k] as usize;
-            if let Some(d) = point(i).map(|p| gap(&p)).filter(|&d| d <= r2) {
-                if start.is_none_or(|(b, _)| d < b) {
-                    start = Some((d, i));
-                }
-            }
-        }
-        let (_, start) = start?;
         self.mask[start] = KEPT;
         self.stack[0] = start as u16;
-        let (mut head, mut tail) = (0usize, 1usize);
+        // queued: joined by its height step; kept (summed and grown from): also inside
+        // the window
+        let (mut head, mut tail, mut kept) = (0usize, 1usize, 0usize);
         let (mut sx, mut sy, mut top) = (0.0f32, 0.0f32, f32::NEG_INFINITY);
         while head < tail {
             let i = self.stack[head] as usize;
             head += 1;
-            let Some(p) = point(i) else { continue };
+            let Some(p) = point(i).filter(|p| gap(p) <= r2) else {
+                continue;
+            };
+            kept += 1;
             (sx, sy, top) = (sx + p[0], sy + p[1], top.max(p[2]));
             let (col, row) = (i % w, i / w);
             let neighbours = [
@@ -454,26 +459,21 @@ impl Localiser {
                 (row + 1 < h).then(|| i + w),
             ];
             for j in neighbours.into_iter().flatten() {
-                if self.mask[j] != VISITED {
-                    continue;
-                }
-                let joins = point(j)
-                    .is_some_and(|q| gap(&q) <= r2 && (q[2] - p[2]).abs() <= limits.local_step);
-                if joins {
+                if self.mask[j] == VISITED && (self.heights[j] - p[2]).abs() <= limits.local_step {
                     self.mask[j] = KEPT;
                     self.stack[tail] = j as u16;
                     tail += 1;
                 }
             }
         }
-        let share = tail as f32 / whole.pixels.max(1) as f32;
-        let small = tail < (limits.min_component_pixels as usize).max(1);
+        let share = kept as f32 / whole.pixels.max(1) as f32;
+        let small = kept < (limits.min_component_pixels as usize).max(1);
         // the window's highest point on this surface: the whole window is the same fix
         let on_top = top >= whole.top - limits.local_step;
         if small || on_top || share < limits.local_share {
             return None;
         }
-        let c = tail as f32;
+        let c = kept as f32;
         Some([sx / c, sy / c, top])
     }
 
@@ -539,6 +539,7 @@ impl Localiser {
             top: f32::NEG_INFINITY,
             window: Window {
                 top: f32::NEG_INFINITY,
+                nearest: (f32::INFINITY, 0),
                 ..Window::default()
             },
             ..Component::default()
@@ -561,12 +562,16 @@ impl Localiser {
                 c.top = c.top.max(p[2]);
                 if let Some((f, r2)) = window {
                     let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
-                    if dx * dx + dy * dy <= r2 {
+                    let d = dx * dx + dy * dy;
+                    if d <= r2 {
                         let v = &mut c.window;
                         v.pixels += 1;
                         v.sum_x += p[0];
                         v.sum_y += p[1];
                         v.top = v.top.max(p[2]);
+                        if d < v.nearest.0 {
+                            v.nearest = (d, i as u32);
+                        }
                     }
                 }
             }
