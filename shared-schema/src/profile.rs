@@ -31,9 +31,10 @@ pub struct GripperProfile {
     /// go of a swept puck at speed) instead of opening in place first. Off by default.
     #[serde(default)]
     pub release_on_the_move: bool,
-    /// An object still held this many steps after the plan's last waypoint is let go:
-    /// the plan ended short of the release its carry was heading for. 0 (the default,
-    /// for profiles older than the field): held until the episode ends.
+    /// An object still held after the plan's last waypoint is let go once the hand has
+    /// stood still (within 2 mm) this many steps: the plan ended short of the release
+    /// its carry was heading for. 0 (the default, for profiles older than the field):
+    /// held until the episode ends.
     #[serde(default)]
     pub release_idle_steps: u16,
 }

@@ -16,11 +16,11 @@ use crate::table::{Transition, TransitionTable};
 use awda_schema::manifest::AttributeTiming;
 use awda_schema::message::{Command, EpisodeSummary, PlanReport, State};
 use awda_schema::{HoldReason, Intrinsics, Plan, Primitive, Status, Vec3};
+use heapless::Vec;
 
 /// A hand that moves less than this (metres) after the plan's end stands still: an
 /// object it still holds is let go after the profile's `release_idle_steps` of it.
 pub const STILL: f32 = 0.002;
-use heapless::Vec;
 
 /// Most events kept per step.
 pub const MAX_EVENTS: usize = 8;

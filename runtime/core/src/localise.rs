@@ -313,7 +313,7 @@ impl Localiser {
             }
             let Some(p) = point(i) else { continue };
             let (dx, dy) = (p[0] - fix[0], p[1] - fix[1]);
-            if p[2] <= above || dx.abs() > rx || dy.abs() > ry {
+            if dx.abs() > rx || dy.abs() > ry {
                 continue;
             }
             if dy < 0.0 {
@@ -332,8 +332,7 @@ impl Localiser {
 
     /// Pass 2, with a support of `count` pixels: in every component that holds at least
     /// half that many, only the pixels `above` the support stay candidates; other
-    /// components stay whole. Heights are recomputed, not stored: fixed memory stays the
-    /// mask and the fill stack.
+    /// components stay whole. `above` tells a pixel's side of the support.
     fn cut_support(&mut self, w: usize, h: usize, count: u32, above: impl Fn(usize) -> bool) {
         for seed in 0..w * h {
             if self.mask[seed] != OBJECT {
