@@ -450,14 +450,7 @@ impl Localiser {
             };
             kept += 1;
             (sx, sy, top) = (sx + p[0], sy + p[1], top.max(p[2]));
-            let (col, row) = (i % w, i / w);
-            let neighbours = [
-                (col > 0).then(|| i - 1),
-                (col + 1 < w).then(|| i + 1),
-                (row > 0).then(|| i - w),
-                (row + 1 < h).then(|| i + w),
-            ];
-            for j in neighbours.into_iter().flatten() {
+            for j in neighbours(i, w, h).into_iter().flatten() {
                 if self.mask[j] == VISITED && (self.heights[j] - p[2]).abs() <= limits.local_step {
                     self.mask[j] = KEPT;
                     self.stack[tail] = j as u16;
@@ -485,14 +478,7 @@ impl Localiser {
         while head < tail {
             let i = self.stack[head] as usize;
             head += 1;
-            let (col, row) = (i % w, i / w);
-            let neighbours = [
-                (col > 0).then(|| i - 1),
-                (col + 1 < w).then(|| i + 1),
-                (row > 0).then(|| i - w),
-                (row + 1 < h).then(|| i + w),
-            ];
-            for j in neighbours.into_iter().flatten() {
+            for j in neighbours(i, w, h).into_iter().flatten() {
                 if self.mask[j] == OBJECT {
                     self.mask[j] = VISITED;
                     self.stack[tail] = j as u16;
@@ -597,4 +583,16 @@ impl Localiser {
         }
         c
     }
+}
+
+/// The 4-neighbours of pixel `i` in a `w` x `h` image (`None` past an edge).
+#[inline(always)]
+fn neighbours(i: usize, w: usize, h: usize) -> [Option<usize>; 4] {
+    let (col, row) = (i % w, i / w);
+    [
+        (col > 0).then(|| i - 1),
+        (col + 1 < w).then(|| i + 1),
+        (row > 0).then(|| i - w),
+        (row + 1 < h).then(|| i + w),
+    ]
 }
