@@ -379,10 +379,7 @@ impl Localiser {
         }
         let n = self.collect(seed as usize, w, h);
         let floor = limits.table_height + limits.min_object_height;
-        let inside = |p: &Vec3| {
-            let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
-            dx * dx + dy * dy <= r2
-        };
+        let inside = |p: &Vec3| xy_dist2(p, f) <= r2;
         let band_of = |z: f32| ((z - floor) / band) as usize; // z > floor: a candidate
         self.bands = [0; SUPPORT_BANDS];
         for k in 0..n {
@@ -417,7 +414,6 @@ impl Localiser {
     /// smaller surface would move it by a few edge pixels). The fill left the chosen
     /// component's pixels visited, and no other component touches them, so the growth
     /// walks visited pixels: fixed memory stays the mask and the stack.
-    #[allow(clippy::too_many_arguments)]
     fn local(
         &mut self,
         w: usize,
@@ -432,10 +428,6 @@ impl Localiser {
         if !whole.nearest.0.is_finite() || self.heights[start] >= whole.top - limits.local_step {
             return None;
         }
-        let gap = |p: &Vec3| {
-            let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
-            dx * dx + dy * dy
-        };
         self.mask[start] = KEPT;
         self.stack[0] = start as u16;
         // queued: joined by its height step; kept (summed and grown from): also inside
@@ -445,7 +437,7 @@ impl Localiser {
         while head < tail {
             let i = self.stack[head] as usize;
             head += 1;
-            let Some(p) = point(i).filter(|p| gap(p) <= r2) else {
+            let Some(p) = point(i).filter(|p| xy_dist2(p, f) <= r2) else {
                 continue;
             };
             kept += 1;
@@ -546,8 +538,7 @@ impl Localiser {
                 c.sum_y += p[1];
                 c.top = c.top.max(p[2]);
                 if let Some((f, r2)) = window {
-                    let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
-                    let d = dx * dx + dy * dy;
+                    let d = xy_dist2(&p, f);
                     if d <= r2 {
                         let v = &mut c.window;
                         v.pixels += 1;
@@ -583,6 +574,13 @@ impl Localiser {
         }
         c
     }
+}
+
+/// Squared distance of `p` from `f` in x, y.
+#[inline(always)]
+fn xy_dist2(p: &Vec3, f: [f32; 2]) -> f32 {
+    let (dx, dy) = (p[0] - f[0], p[1] - f[1]);
+    dx * dx + dy * dy
 }
 
 /// The 4-neighbours of pixel `i` in a `w` x `h` image (`None` past an edge).
