@@ -75,32 +75,12 @@ pub fn run(opts: &BenchOptions) -> Result<Value, String> {
         report["control_step"][name] = json!({"core": core, "wire": wire});
     }
     if let Some(model) = &opts.model {
-        info!("bench: tract, {} threads, {} runs", opts.threads, opts.runs);
-        let (tract, tract_out, demo, obs) =
-            inference::tract_latency(model, opts.threads, opts.runs)?;
-        let mut inference =
-            json!({"model": model.display().to_string(), "threads": opts.threads, "tract": tract});
-        match &opts.python {
-            Some(py) => {
-                match inference::ort_latency(py, model, &demo, &obs, opts.threads, opts.runs) {
-                    Ok((ort, ort_out)) => {
-                        let diff = tract_out
-                            .iter()
-                            .zip(&ort_out)
-                            .map(|(a, b)| (a - b).abs())
-                            .fold(0.0f32, f32::max);
-                        let ratio = inference["tract"]["p50_us"].as_f64().unwrap_or(0.0)
-                            / ort["p50_us"].as_f64().unwrap_or(1.0);
-                        inference["onnxruntime"] = ort;
-                        inference["tract_over_onnxruntime_p50"] = json!(ratio);
-                        inference["max_abs_difference"] = json!(diff);
-                    }
-                    Err(e) => warn!("bench: onnxruntime skipped: {e}"),
-                }
-            }
-            None => warn!("bench: no python with onnxruntime given; tract only"),
-        }
-        report["inference"] = inference;
+        info!(
+            "bench: tract and onnxruntime in turn, {} threads, {} runs each",
+            opts.threads, opts.runs
+        );
+        report["inference"] =
+            inference::compare(model, opts.python.as_deref(), opts.threads, opts.runs)?;
     }
     info!("bench: peak memory of a served episode");
     match served::served_peak_memory(opts) {
