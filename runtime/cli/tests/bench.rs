@@ -1,5 +1,6 @@
 //! `awda-run bench --model`: tract and onnxruntime in alternating blocks on the same
-//! inputs, and tract alone (with a warning) when the python cannot run onnxruntime.
+//! inputs, and tract alone (with a warning) when the python cannot run onnxruntime or
+//! stops on the way.
 
 mod common;
 
@@ -53,6 +54,14 @@ fn both_runtimes_are_timed_in_blocks_on_the_same_inputs() {
 #[test]
 fn a_python_without_onnxruntime_leaves_tract_alone() {
     let r = &bench("bench-no-ort", "/bin/false")["inference"];
+    assert_eq!(r["tract"]["n"], 7);
+    assert!(r.get("onnxruntime").is_none(), "{r}");
+}
+
+#[test]
+fn an_onnxruntime_that_stops_midway_leaves_tract_alone() {
+    let fake = root().join("runtime/cli/tests/fixtures/python-that-stops");
+    let r = &bench("bench-ort-stops", fake.to_str().unwrap())["inference"];
     assert_eq!(r["tract"]["n"], 7);
     assert!(r.get("onnxruntime").is_none(), "{r}");
 }

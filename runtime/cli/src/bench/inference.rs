@@ -6,7 +6,7 @@
 use super::{noise, stats};
 use awda_infer::{LoadOptions, Model};
 use serde_json::{json, Value};
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 use std::time::Instant;
@@ -74,8 +74,11 @@ pub(super) fn compare(
     tract["load_ms"] = json!(load_ms);
     tract["profile"] = profile(&mut m, &demo, &obs)?;
     let mut v = json!({"model": model.display().to_string(), "threads": threads, "tract": tract});
-    if let Some(p) = peer {
-        let (version, ort_out) = p.finish()?;
+    let finished = peer.map(OrtPeer::finish);
+    if let Some(Err(e)) = &finished {
+        crate::warn!("bench: onnxruntime skipped: {e}");
+    }
+    if let Some(Ok((version, ort_out))) = finished {
         let mut ort = stats(o_us);
         ort["onnxruntime"] = json!(version);
         let ratio =
@@ -116,10 +119,11 @@ fn max_abs_difference(a: &[f32], b: &[f32]) -> f32 {
         .fold(0.0, f32::max)
 }
 
-/// onnxruntime in a python child that times one run per line it reads.
+/// onnxruntime in a python child that times one run per line it reads. Dropping it stops
+/// the child and removes its scratch folder.
 struct OrtPeer {
     child: Child,
-    tx: ChildStdin,
+    tx: Option<ChildStdin>,
     rx: BufReader<ChildStdout>,
     version: String,
     dir: PathBuf,
@@ -146,11 +150,15 @@ impl OrtPeer {
             .arg(dir.join("out.f32"))
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
+            // a file, not a pipe: a chatty child must never block on a pipe nobody reads
+            .stderr(std::fs::File::create(dir.join("stderr.txt")).map_err(|e| e.to_string())?)
             .spawn()
-            .map_err(|e| format!("{}: {e}", python.display()))?;
+            .map_err(|e| {
+                let _ = std::fs::remove_dir_all(&dir);
+                format!("{}: {e}", python.display())
+            })?;
         let (tx, rx) = (child.stdin.take(), child.stdout.take());
-        let (Some(tx), Some(rx)) = (tx, rx) else {
+        let Some(rx) = rx else {
             return Err("onnxruntime child without pipes".into());
         };
         let mut peer = OrtPeer {
@@ -172,12 +180,8 @@ impl OrtPeer {
             Ok(n) if n > 0 => Ok(s),
             _ => {
                 let _ = self.child.kill();
-                let mut err = String::new();
-                if let Some(e) = self.child.stderr.as_mut() {
-                    let _ = e.read_to_string(&mut err);
-                }
                 let _ = self.child.wait();
-                let _ = std::fs::remove_dir_all(&self.dir);
+                let err = std::fs::read_to_string(self.dir.join("stderr.txt")).unwrap_or_default();
                 Err(format!("onnxruntime run failed: {}", err.trim_end()))
             }
         }
@@ -191,8 +195,9 @@ impl OrtPeer {
 
     /// Asks for one run and returns its time, microseconds.
     fn time_one(&mut self) -> Result<f64, String> {
-        writeln!(self.tx, "r")
-            .and_then(|_| self.tx.flush())
+        let tx = self.tx.as_mut().ok_or("onnxruntime's input is closed")?;
+        writeln!(tx, "r")
+            .and_then(|_| tx.flush())
             .map_err(|e| e.to_string())?;
         let s = self.line()?;
         s.trim()
@@ -202,18 +207,29 @@ impl OrtPeer {
 
     /// Closes the child's input, waits for it and reads its last output.
     fn finish(mut self) -> Result<(String, Vec<f32>), String> {
-        drop(self.tx);
+        self.tx = None;
         let status = self.child.wait().map_err(|e| e.to_string())?;
         let bytes = std::fs::read(self.dir.join("out.f32"));
-        let _ = std::fs::remove_dir_all(&self.dir);
+        let stderr = std::fs::read_to_string(self.dir.join("stderr.txt")).unwrap_or_default();
         if !status.success() {
-            return Err(format!("onnxruntime exited with {status}"));
+            return Err(format!(
+                "onnxruntime exited with {status}: {}",
+                stderr.trim_end()
+            ));
         }
         let bytes = bytes.map_err(|e| e.to_string())?;
         let out = bytes
             .chunks_exact(4)
             .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
             .collect();
-        Ok((self.version, out))
+        Ok((std::mem::take(&mut self.version), out))
+    }
+}
+
+impl Drop for OrtPeer {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.dir);
     }
 }
