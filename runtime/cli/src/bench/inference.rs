@@ -3,7 +3,7 @@
 //! so the ratio holds on a box whose speed drifts between seconds (a shared VM); each
 //! block starts with an untimed run, so neither runtime is timed on the other's cache.
 
-use super::{noise, stats};
+use super::{noise, quantile, stats};
 use awda_infer::{LoadOptions, Model};
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Write};
@@ -30,9 +30,8 @@ pub(super) fn compare(
     let load_ms = started.elapsed().as_secs_f64() * 1e3;
     let (dn, on) = m.input_sizes();
     let (demo, obs) = (noise(dn, 1), noise(on, 2));
-    let mut out = Vec::new();
     for _ in 0..3 {
-        out = m.run(&demo, &obs).map_err(|e| e.to_string())?;
+        m.run(&demo, &obs).map_err(|e| e.to_string())?;
     }
     let mut peer = match python.map(|py| OrtPeer::start(py, model, &demo, &obs, threads)) {
         Some(Ok(p)) => Some(p),
@@ -45,32 +44,8 @@ pub(super) fn compare(
             None
         }
     };
-    let (mut t_us, mut o_us, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
-    let mut left = runs;
-    while left > 0 {
-        let n = left.min(BLOCK);
-        left -= n;
-        out = m.run(&demo, &obs).map_err(|e| e.to_string())?;
-        let first = t_us.len();
-        for _ in 0..n {
-            let start = Instant::now();
-            out = m.run(&demo, &obs).map_err(|e| e.to_string())?;
-            t_us.push(start.elapsed().as_secs_f64() * 1e6);
-        }
-        if let Some(p) = peer.as_mut() {
-            match p.block(n) {
-                Ok(us) => {
-                    ratios.push(median(&t_us[first..]) / median(&us));
-                    o_us.extend(us);
-                }
-                Err(e) => {
-                    crate::warn!("bench: onnxruntime stopped: {e}");
-                    peer = None;
-                }
-            }
-        }
-    }
-    let mut tract = stats(t_us);
+    let t = timed_blocks(&mut m, &demo, &obs, runs, &mut peer)?;
+    let mut tract = stats(t.tract);
     tract["load_ms"] = json!(load_ms);
     tract["profile"] = profile(&mut m, &demo, &obs)?;
     let mut v = json!({"model": model.display().to_string(), "threads": threads, "tract": tract});
@@ -79,17 +54,68 @@ pub(super) fn compare(
         crate::warn!("bench: onnxruntime skipped: {e}");
     }
     if let Some(Ok((version, ort_out))) = finished {
-        let mut ort = stats(o_us);
+        let mut ort = stats(t.ort);
         ort["onnxruntime"] = json!(version);
         let ratio =
             v["tract"]["p50_us"].as_f64().unwrap_or(0.0) / ort["p50_us"].as_f64().unwrap_or(1.0);
         v["onnxruntime"] = ort;
         v["tract_over_onnxruntime_p50"] = json!(ratio);
         // the median over blocks of the ratio of their medians
-        v["tract_over_onnxruntime_blocks_p50"] = json!(median(&ratios));
-        v["max_abs_difference"] = json!(max_abs_difference(&out, &ort_out));
+        v["tract_over_onnxruntime_blocks_p50"] = json!(median(&t.ratios));
+        v["max_abs_difference"] = json!(max_abs_difference(&t.out, &ort_out));
     }
     Ok(v)
+}
+
+/// Run times of both runtimes, microseconds, the ratio of each block's medians, and
+/// tract's last output.
+struct Timings {
+    tract: Vec<f64>,
+    ort: Vec<f64>,
+    ratios: Vec<f64>,
+    out: Vec<f32>,
+}
+
+/// `runs` timed runs of tract in blocks of `BLOCK`, each block followed by as many of
+/// onnxruntime's; a peer that stops is warned about and dropped.
+fn timed_blocks(
+    m: &mut Model,
+    demo: &[u8],
+    obs: &[u8],
+    runs: usize,
+    peer: &mut Option<OrtPeer>,
+) -> Result<Timings, String> {
+    let mut t = Timings {
+        tract: vec![],
+        ort: vec![],
+        ratios: vec![],
+        out: vec![],
+    };
+    let mut left = runs;
+    while left > 0 {
+        let n = left.min(BLOCK);
+        left -= n;
+        m.run(demo, obs).map_err(|e| e.to_string())?;
+        let first = t.tract.len();
+        for _ in 0..n {
+            let start = Instant::now();
+            t.out = m.run(demo, obs).map_err(|e| e.to_string())?;
+            t.tract.push(start.elapsed().as_secs_f64() * 1e6);
+        }
+        if let Some(p) = peer.as_mut() {
+            match p.block(n) {
+                Ok(us) => {
+                    t.ratios.push(median(&t.tract[first..]) / median(&us));
+                    t.ort.extend(us);
+                }
+                Err(e) => {
+                    crate::warn!("bench: onnxruntime stopped: {e}");
+                    *peer = None;
+                }
+            }
+        }
+    }
+    Ok(t)
 }
 
 /// Where the time goes: the six costliest operator kinds, share of a run.
@@ -106,7 +132,7 @@ fn profile(m: &mut Model, demo: &[u8], obs: &[u8]) -> Result<Value, String> {
 fn median(v: &[f64]) -> f64 {
     let mut v = v.to_vec();
     v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    quantile(&v, 0.5)
 }
 
 fn max_abs_difference(a: &[f32], b: &[f32]) -> f32 {

@@ -34,9 +34,14 @@ pub struct BenchOptions {
 /// Percentiles of a set of durations, microseconds.
 pub(crate) fn stats(mut us: Vec<f64>) -> Value {
     us.sort_by(f64::total_cmp);
-    let q = |p: f64| us[((us.len() - 1) as f64 * p).round() as usize];
+    let q = |p: f64| quantile(&us, p);
     let mean = us.iter().sum::<f64>() / us.len() as f64;
     json!({"n": us.len(), "p50_us": q(0.5), "p99_us": q(0.99), "max_us": q(1.0), "mean_us": mean})
+}
+
+/// The `p` quantile of sorted values (the nearest rank).
+pub(crate) fn quantile(sorted: &[f64], p: f64) -> f64 {
+    sorted[((sorted.len() - 1) as f64 * p).round() as usize]
 }
 
 pub(crate) fn plan_of(points: &[([f32; 3], u8)]) -> Plan {
